@@ -1,0 +1,54 @@
+# imulog top level.
+#
+#   make          build the daemon, the simulator and the host tool (.venv/bin/imulog)
+#   make test     C unit tests (ASan/UBSan + valgrind), ruff, Python tests, end-to-end tests
+#   make demo     record 60 s of simulated 200 Hz data, then info, jitter and allan (+ plot)
+#   make clean
+#
+# Python: a virtual environment in .venv with host/ installed in editable mode (extras dev, plot,
+# bench). PYTHON picks the interpreter that creates it (Python >= 3.11).
+
+PYTHON ?= python3
+VENV   := .venv
+FW     := firmware/build
+OUT    := out
+
+DEMO_RATE     ?= 200
+DEMO_DURATION ?= 60
+
+.PHONY: all firmware venv test demo clean
+all: firmware venv
+
+firmware:
+	$(MAKE) -C firmware
+
+venv: $(VENV)/.installed
+
+$(VENV)/.installed: host/pyproject.toml
+	$(PYTHON) -m venv $(VENV)
+	$(VENV)/bin/pip install -q --upgrade pip
+	$(VENV)/bin/pip install -q -e 'host[dev,plot,bench]'
+	touch $@
+
+test: all
+	$(MAKE) -C firmware check
+	$(VENV)/bin/ruff check host tests
+	$(VENV)/bin/python -m pytest -q host/tests tests
+
+demo: all
+	@mkdir -p $(OUT)
+	@rm -f $(OUT)/demo.imlog $(OUT)/demo-allan.png
+	@echo "== recording $(DEMO_DURATION) s at $(DEMO_RATE) Hz on the simulated chips"
+	$(FW)/imusim -- $(FW)/imulogd --rate $(DEMO_RATE) --duration $(DEMO_DURATION) --out $(OUT)/demo.imlog
+	@echo "== imulog info"
+	$(VENV)/bin/imulog info $(OUT)/demo.imlog
+	@echo "== imulog jitter"
+	$(VENV)/bin/imulog jitter $(OUT)/demo.imlog
+	@echo "== imulog allan"
+	$(VENV)/bin/imulog allan $(OUT)/demo.imlog --plot $(OUT)/demo-allan.png
+	@echo "recording: $(OUT)/demo.imlog"
+	@echo "Allan deviation plot: $(OUT)/demo-allan.png"
+
+clean:
+	$(MAKE) -C firmware clean
+	rm -rf $(OUT)

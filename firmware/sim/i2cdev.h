@@ -1,0 +1,56 @@
+/*
+ * i2cdev.h - the Linux i2c-dev character-device semantics (drivers/i2c/i2c-dev.c) over a
+ * simulated bus of chip models.  No interposition and no clock: callers pass `now`.
+ *
+ * Error rule: every call returns a non-negative result or a negative errno, exactly the value
+ * the kernel ioctl/read/write would put in errno.  Absent address: -ENXIO.  A chip that does
+ * not ACK (reset window): -EREMOTEIO, as the Raspberry Pi's i2c-bcm2835 reports a NACK.
+ */
+#ifndef IMUSIM_I2CDEV_H
+#define IMUSIM_I2CDEV_H
+
+#include <stdbool.h>
+#include <stddef.h>
+#include <stdint.h>
+#include <sys/types.h>
+#include <linux/i2c.h>
+
+#include "chip.h"
+
+#define I2CDEV_MAX_CHIPS 4
+#define I2CDEV_MAX_MSG_LEN 8192 /* i2c-dev's per-message and read()/write() limit */
+
+/* Functionality reported by I2C_FUNCS: plain I2C plus the SMBus commands i2c-core emulates. */
+#define I2CDEV_FUNCS (I2C_FUNC_I2C | I2C_FUNC_SMBUS_EMUL)
+
+/* Called once per chip-level transaction (for IMUSIM_TRACE). */
+typedef void (*i2cdev_trace_fn)(void *ctx, int64_t now, uint8_t addr, char op, uint8_t reg,
+				const uint8_t *data, size_t len, int result);
+
+struct i2cdev_bus {
+	struct chip *chips[I2CDEV_MAX_CHIPS];
+	unsigned nchips;
+	i2cdev_trace_fn trace;
+	void *trace_ctx;
+};
+
+/* Per-open-file state (the kernel's i2c_client of the fd). */
+struct i2cdev_file {
+	uint16_t addr;  /* I2C_SLAVE address for read()/write()/I2C_SMBUS */
+	bool tenbit;
+	bool pec;
+};
+
+void sim_i2c_bus_init(struct i2cdev_bus *bus);
+int sim_i2c_bus_add(struct i2cdev_bus *bus, struct chip *c);
+void sim_i2c_file_init(struct i2cdev_file *f);
+
+/* ioctl(fd, req, arg) on an i2c-dev fd; arg is the ioctl's third argument. */
+long sim_i2c_ioctl(struct i2cdev_bus *bus, struct i2cdev_file *f, unsigned long req,
+		  unsigned long arg, int64_t now);
+ssize_t sim_i2c_read(struct i2cdev_bus *bus, struct i2cdev_file *f, void *buf, size_t n,
+		    int64_t now);
+ssize_t sim_i2c_write(struct i2cdev_bus *bus, struct i2cdev_file *f, const void *buf, size_t n,
+		     int64_t now);
+
+#endif

@@ -1,0 +1,76 @@
+/*
+ * mma_model.h - register-level model of the NXP MMA8451Q accelerometer (sensors.md §2).
+ */
+#ifndef IMUSIM_MMA_MODEL_H
+#define IMUSIM_MMA_MODEL_H
+
+#include "chip.h"
+#include "scenario.h"
+
+#define MMA_REG_STATUS        0x00
+#define MMA_REG_OUT_X_MSB     0x01
+#define MMA_REG_F_SETUP       0x09
+#define MMA_REG_TRIG_CFG      0x0A
+#define MMA_REG_SYSMOD        0x0B
+#define MMA_REG_INT_SOURCE    0x0C
+#define MMA_REG_WHO_AM_I      0x0D
+#define MMA_REG_XYZ_DATA_CFG  0x0E
+#define MMA_REG_HP_FILTER     0x0F
+#define MMA_REG_PL_STATUS     0x10
+#define MMA_REG_PL_CFG        0x11
+#define MMA_REG_PL_BF_ZCOMP   0x13
+#define MMA_REG_PL_THS        0x14
+#define MMA_REG_FF_MT_SRC     0x16
+#define MMA_REG_TRANSIENT_SRC 0x1E
+#define MMA_REG_PULSE_SRC     0x22
+#define MMA_REG_CTRL_REG1     0x2A
+#define MMA_REG_CTRL_REG2     0x2B
+#define MMA_REG_CTRL_REG3     0x2C
+#define MMA_REG_CTRL_REG4     0x2D
+#define MMA_REG_CTRL_REG5     0x2E
+#define MMA_REG_OFF_X         0x2F
+#define MMA_REG_OFF_Z         0x31
+#define MMA_NREGS             0x32
+
+#define MMA_CTRL1_DR_SHIFT    3
+#define MMA_CTRL1_DR_MASK     0x38
+#define MMA_CTRL1_LNOISE      0x04
+#define MMA_CTRL1_F_READ      0x02
+#define MMA_CTRL1_ACTIVE      0x01
+#define MMA_CTRL2_ST          0x80
+#define MMA_CTRL2_RST         0x40
+#define MMA_CTRL2_MODS_MASK   0x03
+#define MMA_FIFO_DEPTH        32
+
+/* Noise density of normal (non-LNOISE) mode relative to LNOISE (126 vs 99 ug/sqrt(Hz),
+ * sensors.md §2.15, unverified). */
+#define MMA_NO_LNOISE_FACTOR  (126.0 / 99.0)
+
+struct mma {
+	struct chip chip;          /* first member */
+	struct scn_chip cfg;
+	uint64_t seed;
+	uint8_t reg[MMA_NREGS];
+	bool active;
+	int64_t nack_end;          /* address NACKed until this instant (soft reset) */
+	uint64_t run;
+	struct sample_clock sc;
+	uint64_t ngen;
+	uint8_t status;
+	int16_t out[3];            /* left-justified 14-bit values as they appear in registers */
+	int16_t fifo[MMA_FIFO_DEPTH][3];
+	unsigned fifo_head, fifo_cnt;
+	bool f_ovf;
+};
+
+extern const struct chip_ops sim_mma_ops;
+
+void sim_mma_init(struct mma *m, const struct scn_chip *cfg, uint64_t seed, int64_t now);
+double sim_mma_odr_hz(const struct mma *m);
+/* g per count of the 14-bit value. */
+double sim_mma_lsb_g(const struct mma *m);
+/* Noise density multiplier for the current MODS/LNOISE/ODR (1.0 for high-res + LNOISE). */
+double sim_mma_noise_factor(const struct mma *m);
+void sim_mma_sample_true(const struct mma *m, uint64_t k, double v[3]);
+
+#endif

@@ -1,0 +1,58 @@
+/* fxas21002c.h - NXP FXAS21002C 3-axis gyroscope driver (polled, no FIFO yet).
+ *
+ * Error rule: int calls return 0 on success or a negative errno. Transport errnos pass through
+ * unchanged; the driver adds only: -ENODEV (WHO_AM_I is not an FXAS21002C; st->fault says what was
+ * read), -EINVAL (unsupported range or ODR), -ETIMEDOUT (soft reset did not complete), -EIO (a
+ * configuration register did not hold the value written; st->fault names it).
+ */
+#ifndef IMULOG_FXAS21002C_H
+#define IMULOG_FXAS21002C_H
+
+#include <stdbool.h>
+#include <stdint.h>
+
+#include "sensor.h"
+#include "transport.h"
+
+struct fxas_config {
+	uint8_t addr;          /* 0x20 or 0x21 */
+	unsigned int range_dps; /* 250, 500, 1000, 2000 */
+	double odr_hz;         /* 800, 400, 200, 100, 50, 25, 12.5 */
+};
+
+struct fxas_state {
+	const struct xport *xp;
+	struct fxas_config cfg;
+	uint8_t who_am_i;
+	bool engineering_sample; /* WHO_AM_I 0xD6 */
+	double scale;            /* rad/s per count */
+	uint8_t regs[SENSOR_MAX_CONFIG_REGS][2];
+	unsigned int n_regs;
+	struct chip_fault fault;
+};
+
+/* Register codes; -EINVAL if unsupported. */
+int fxas_dr_code(double odr_hz);
+int fxas_fs_code(unsigned int range_dps);
+/* Datasheet sensitivity in mdps per count (7.8125 at +-250 dps ... 62.5 at +-2000), 0 if unknown. */
+double fxas_sensitivity_mdps(unsigned int range_dps);
+
+/* Bind to the chip and check WHO_AM_I (0xD7, or 0xD6 with st->engineering_sample set). */
+int fxas_probe(struct fxas_state *st, const struct xport *xp, const struct fxas_config *cfg);
+/* Soft reset and wait until the chip answers with CTRL_REG1.RST = 0 (≤ ~50 ms). */
+int fxas_reset(struct fxas_state *st);
+/* Standby, write and verify the configuration, activate, wait for valid data, discard one frame. */
+int fxas_configure(struct fxas_state *st);
+/* One 7-byte burst from 0x00 (STATUS + X/Y/Z). */
+int fxas_read_frame(struct fxas_state *st, struct imu_frame *f);
+/* TEMP register, s8 sign-extended, 1 degC per count. */
+int fxas_read_temp(struct fxas_state *st, int16_t *raw);
+/* CTRL_REG1 = 0 (Standby). */
+int fxas_standby(struct fxas_state *st);
+
+void fxas_decode_frame(const uint8_t buf[SENSOR_FRAME_LEN], struct imu_frame *f);
+void fxas_get_info(const struct fxas_state *st, struct sensor_info *info);
+
+extern const struct sensor_ops fxas_sensor_ops;
+
+#endif

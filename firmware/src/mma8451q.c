@@ -1,0 +1,227 @@
+/* mma8451q.c - NXP MMA8451Q driver: bring-up in datasheet order, polled frame reads. */
+#include "mma8451q.h"
+
+#include <math.h>
+#include <stdio.h>
+#include <string.h>
+
+#include "mma8451q_regs.h"
+
+#define MMA_RESET_POLL_TRIES 50 /* x 1 ms: ~50 ms for RST to self-clear */
+#define MMA_STANDARD_GRAVITY 9.80665
+#define MMA_MIN_ACTIVE_WAIT_US 20000 /* Linux sleeps at least 20 ms after activating */
+
+static const struct {
+	double odr_hz;
+	uint8_t dr;
+} mma_odr_table[] = { /* CTRL_REG1.DR, sensors.md §2.4 */
+	{ 800.0, 0 }, { 400.0, 1 }, { 200.0, 2 }, { 100.0, 3 },
+	{ 50.0, 4 },  { 12.5, 5 },  { 6.25, 6 },  { 1.5625, 7 },
+};
+
+int mma_dr_code(double odr_hz)
+{
+	for (size_t i = 0; i < sizeof(mma_odr_table) / sizeof(mma_odr_table[0]); i++)
+		if (fabs(mma_odr_table[i].odr_hz - odr_hz) < 1e-9)
+			return mma_odr_table[i].dr;
+	return -EINVAL;
+}
+
+int mma_fs_code(unsigned int range_g)
+{
+	switch (range_g) { /* XYZ_DATA_CFG.FS, sensors.md §2.5 */
+	case 2: return MMA_FS_2G;
+	case 4: return MMA_FS_4G;
+	case 8: return MMA_FS_8G;
+	default: return -EINVAL;
+	}
+}
+
+static void set_fault(struct mma_state *st, const char *what, uint8_t reg, uint8_t expected,
+		      uint8_t actual)
+{
+	st->fault = (struct chip_fault){ .valid = true, .what = what, .reg = reg,
+					 .expected = expected, .actual = actual };
+}
+
+static int write_verify(struct mma_state *st, const char *name, uint8_t reg, uint8_t val,
+			uint8_t mask, bool record)
+{
+	uint8_t rb;
+	int err = xport_write_reg(st->xp, st->cfg.addr, reg, val);
+
+	if (err < 0)
+		return err;
+	err = xport_read_reg(st->xp, st->cfg.addr, reg, &rb);
+	if (err < 0)
+		return err;
+	if ((rb & mask) != (val & mask)) {
+		set_fault(st, name, reg, val, rb);
+		return -EIO;
+	}
+	if (record && st->n_regs < SENSOR_MAX_CONFIG_REGS) {
+		st->regs[st->n_regs][0] = reg;
+		st->regs[st->n_regs][1] = val;
+		st->n_regs++;
+	}
+	return 0;
+}
+
+int mma_probe(struct mma_state *st, const struct xport *xp, const struct mma_config *cfg)
+{
+	uint8_t id;
+	int err;
+
+	memset(st, 0, sizeof(*st));
+	st->xp = xp;
+	st->cfg = *cfg;
+	if (mma_dr_code(cfg->odr_hz) < 0 || mma_fs_code(cfg->range_g) < 0)
+		return -EINVAL;
+	/* 14-bit counts: 4096 counts/g at +-2 g, 2048 at +-4 g, 1024 at +-8 g (sensors.md §2.5). */
+	st->scale = MMA_STANDARD_GRAVITY / (8192.0 / cfg->range_g);
+	/* LNOISE lowers noise but limits the range to +-4 g (sensors.md §2.6). */
+	st->lnoise = cfg->range_g <= 4;
+
+	err = xport_read_reg(xp, cfg->addr, MMA_REG_WHO_AM_I, &id);
+	if (err < 0)
+		return err;
+	st->who_am_i = id;
+	if (id != MMA_WHO_AM_I_VALUE) {
+		set_fault(st, "WHO_AM_I", MMA_REG_WHO_AM_I, MMA_WHO_AM_I_VALUE, id);
+		return -ENODEV;
+	}
+	return 0;
+}
+
+int mma_reset(struct mma_state *st)
+{
+	uint8_t v;
+	int err;
+
+	/* Soft reset: CTRL_REG2.RST. The chip NACKs while its bus logic resets, so EIO, EREMOTEIO
+	 * or ENXIO on this write is expected (Linux mma8452.c treats -EIO the same way) and
+	 * deliberately ignored; the poll below decides whether the reset worked. */
+	err = xport_write_reg(st->xp, st->cfg.addr, MMA_REG_CTRL_REG2, MMA_CTRL_REG2_RST_MASK);
+	if (err < 0 && !sensor_err_is_transfer(err))
+		return err;
+
+	/* Poll CTRL_REG2 every 1 ms until RST self-clears, tolerating NACKs meanwhile. */
+	for (int i = 0; i < MMA_RESET_POLL_TRIES; i++) {
+		xport_delay_us(st->xp, 1000);
+		err = xport_read_reg(st->xp, st->cfg.addr, MMA_REG_CTRL_REG2, &v);
+		if (err < 0) {
+			if (sensor_err_is_transfer(err))
+				continue;
+			return err;
+		}
+		if (!(v & MMA_CTRL_REG2_RST_MASK))
+			return 0;
+	}
+	set_fault(st, "CTRL_REG2.RST (soft reset)", MMA_REG_CTRL_REG2, 0, MMA_CTRL_REG2_RST_MASK);
+	return -ETIMEDOUT;
+}
+
+int mma_configure(struct mma_state *st)
+{
+	uint8_t ctrl1, frame[SENSOR_FRAME_LEN];
+	unsigned int wait_us;
+	int err;
+
+	st->n_regs = 0;
+	/* 1. Standby: configuration registers may only be changed in Standby (sensors.md §2.10). */
+	err = write_verify(st, "CTRL_REG1", MMA_REG_CTRL_REG1, 0x00, 0xFF, false);
+	if (err < 0)
+		return err;
+	/* 2. XYZ_DATA_CFG: full scale; HPF_OUT = 0 (unfiltered data for Allan analysis). */
+	err = write_verify(st, "XYZ_DATA_CFG", MMA_REG_XYZ_DATA_CFG,
+			   (uint8_t)(mma_fs_code(st->cfg.range_g) << MMA_XYZ_DATA_CFG_FS_SHIFT), 0xFF,
+			   true);
+	if (err < 0)
+		return err;
+	/* 3. CTRL_REG2: MODS = 10 high resolution (highest oversampling at every ODR, §2.6);
+	 *    no auto-sleep, no self-test. RST self-clears and is not compared. */
+	err = write_verify(st, "CTRL_REG2", MMA_REG_CTRL_REG2,
+			   MMA_MODS_HIRES << MMA_CTRL_REG2_MODS_SHIFT,
+			   (uint8_t)~MMA_CTRL_REG2_RST_MASK, true);
+	if (err < 0)
+		return err;
+	/* 4. F_SETUP = 0: FIFO off, so 0x00 is STATUS (ZYXDR/ZYXOW), not F_STATUS. */
+	err = write_verify(st, "F_SETUP", MMA_REG_F_SETUP, 0x00, 0xFF, true);
+	if (err < 0)
+		return err;
+	/* 5. CTRL_REG4 = 0: no interrupts in timer-polling mode. */
+	err = write_verify(st, "CTRL_REG4", MMA_REG_CTRL_REG4, 0x00, 0xFF, true);
+	if (err < 0)
+		return err;
+	/* 6. CTRL_REG1 = DR | LNOISE (only for <= 4 g) | ACTIVE; F_READ = 0 for 14-bit bursts. */
+	ctrl1 = (uint8_t)((mma_dr_code(st->cfg.odr_hz) << MMA_CTRL_REG1_DR_SHIFT) |
+			  (st->lnoise ? MMA_CTRL_REG1_LNOISE_MASK : 0) | MMA_CTRL_REG1_ACTIVE_MASK);
+	err = write_verify(st, "CTRL_REG1", MMA_REG_CTRL_REG1, ctrl1, 0xFF, true);
+	if (err < 0)
+		return err;
+	/* 7. Turn-on time is 2/ODR + 1 ms; add one more period of margin, and never less than the
+	 *    20 ms Linux sleeps after activating. */
+	wait_us = (unsigned int)(3e6 / st->cfg.odr_hz) + 1000;
+	if (wait_us < MMA_MIN_ACTIVE_WAIT_US)
+		wait_us = MMA_MIN_ACTIVE_WAIT_US;
+	xport_delay_us(st->xp, wait_us);
+	/* 8. Read once and discard: the first sample may predate the configuration. */
+	return xport_read_regs(st->xp, st->cfg.addr, MMA_REG_STATUS, frame, sizeof(frame));
+}
+
+void mma_decode_frame(const uint8_t buf[SENSOR_FRAME_LEN], struct imu_frame *f)
+{
+	/* STATUS, then X/Y/Z: 14-bit left-justified s16 big-endian; arithmetic >> 2 right-aligns
+	 * and sign-extends (0x8000 -> -8192, 0x7FFC -> 8191), sensors.md §2.3. Division by 4 of a
+	 * multiple of 4 is exact and avoids implementation-defined right shifts of negatives. */
+	f->status = buf[0];
+	for (int i = 0; i < 3; i++) {
+		int16_t v = (int16_t)(uint16_t)((buf[1 + 2 * i] << 8) | (buf[2 + 2 * i] & 0xFC));
+		f->raw[i] = (int16_t)(v / 4);
+	}
+}
+
+int mma_read_frame(struct mma_state *st, struct imu_frame *f)
+{
+	uint8_t buf[SENSOR_FRAME_LEN];
+	int err = xport_read_regs(st->xp, st->cfg.addr, MMA_REG_STATUS, buf, sizeof(buf));
+
+	if (err < 0)
+		return err;
+	mma_decode_frame(buf, f);
+	return 0;
+}
+
+int mma_standby(struct mma_state *st)
+{
+	return xport_write_reg(st->xp, st->cfg.addr, MMA_REG_CTRL_REG1, 0x00);
+}
+
+void mma_get_info(const struct mma_state *st, struct sensor_info *info)
+{
+	memset(info, 0, sizeof(*info));
+	info->chip = "MMA8451Q";
+	info->kind = SENSOR_KIND_ACCEL;
+	info->who_am_i = st->who_am_i;
+	info->raw_bits = 14;
+	info->odr_hz = st->cfg.odr_hz;
+	info->full_scale = st->cfg.range_g * MMA_STANDARD_GRAVITY;
+	info->scale = st->scale;
+	info->unit = "m/s^2";
+	snprintf(info->range_label, sizeof(info->range_label), "%ug", st->cfg.range_g);
+	info->oversampling = st->lnoise ? "high-res+lnoise" : "high-res";
+	info->has_temp = false;
+	info->temp_scale = 0.0;
+	memcpy(info->config_regs, st->regs, sizeof(info->config_regs));
+	info->n_config_regs = st->n_regs;
+}
+
+static int mma_ops_read_frame(void *drv, struct imu_frame *f)
+{
+	return mma_read_frame(drv, f);
+}
+
+const struct sensor_ops mma_sensor_ops = {
+	.read_frame = mma_ops_read_frame,
+	.read_temp = NULL,
+};

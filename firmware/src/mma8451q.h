@@ -1,0 +1,52 @@
+/* mma8451q.h - NXP MMA8451Q 3-axis accelerometer driver (polled, 14-bit, high-resolution mode).
+ *
+ * Error rule: int calls return 0 on success or a negative errno. Transport errnos pass through
+ * unchanged; the driver adds only: -ENODEV (WHO_AM_I is not 0x1A; st->fault says what was read),
+ * -EINVAL (unsupported range or ODR), -ETIMEDOUT (soft reset did not complete), -EIO (a
+ * configuration register did not hold the value written; st->fault names it).
+ */
+#ifndef IMULOG_MMA8451Q_H
+#define IMULOG_MMA8451Q_H
+
+#include <stdbool.h>
+#include <stdint.h>
+
+#include "sensor.h"
+#include "transport.h"
+
+struct mma_config {
+	uint8_t addr;          /* 0x1C or 0x1D */
+	unsigned int range_g;  /* 2, 4, 8 */
+	double odr_hz;         /* 800, 400, 200, 100, 50, 12.5, 6.25, 1.5625 */
+};
+
+struct mma_state {
+	const struct xport *xp;
+	struct mma_config cfg;
+	uint8_t who_am_i;
+	bool lnoise;           /* CTRL_REG1.LNOISE set (only for ranges <= 4 g) */
+	double scale;          /* m/s^2 per 14-bit count */
+	uint8_t regs[SENSOR_MAX_CONFIG_REGS][2];
+	unsigned int n_regs;
+	struct chip_fault fault;
+};
+
+int mma_dr_code(double odr_hz);
+int mma_fs_code(unsigned int range_g);
+
+/* Bind to the chip and check WHO_AM_I. */
+int mma_probe(struct mma_state *st, const struct xport *xp, const struct mma_config *cfg);
+/* Soft reset and wait until CTRL_REG2.RST clears (≤ ~50 ms). */
+int mma_reset(struct mma_state *st);
+/* Standby, write and verify the configuration, activate, wait for valid data, discard one frame. */
+int mma_configure(struct mma_state *st);
+/* One 7-byte burst from 0x00 (STATUS + X/Y/Z), counts as 14-bit sign-extended values. */
+int mma_read_frame(struct mma_state *st, struct imu_frame *f);
+int mma_standby(struct mma_state *st);
+
+void mma_decode_frame(const uint8_t buf[SENSOR_FRAME_LEN], struct imu_frame *f);
+void mma_get_info(const struct mma_state *st, struct sensor_info *info);
+
+extern const struct sensor_ops mma_sensor_ops;
+
+#endif

@@ -1,0 +1,476 @@
+/* test_recorder.c - the recorder writes a file; an independent parser (imlog_reader.h) reads it. */
+#include <setjmp.h>
+#include <stdarg.h>
+#include <stddef.h>
+#include <stdint.h>
+
+#include <cmocka.h>
+
+#include <errno.h>
+#include <fcntl.h>
+#include <limits.h>
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <sys/stat.h>
+#include <unistd.h>
+
+#include "imlog_reader.h"
+#include "outpath.h"
+#include "recorder.h"
+
+#define T0 1000000000000LL /* an arbitrary CLOCK_MONOTONIC start */
+
+struct tmp {
+	char dir[64];
+	char path[PATH_MAX];
+};
+
+static int setup(void **state)
+{
+	struct tmp *t = calloc(1, sizeof(*t));
+
+	strcpy(t->dir, "/tmp/imulog-test-XXXXXX");
+	assert_non_null(mkdtemp(t->dir));
+	snprintf(t->path, sizeof(t->path), "%s/rec.imlog", t->dir);
+	*state = t;
+	return 0;
+}
+
+static int teardown(void **state)
+{
+	struct tmp *t = *state;
+	char cmd[PATH_MAX + 16];
+
+	snprintf(cmd, sizeof(cmd), "rm -rf '%s'", t->dir);
+	if (system(cmd) != 0)
+		fprintf(stderr, "cleanup of %s failed\n", t->dir);
+	free(t);
+	return 0;
+}
+
+static void make_sensors(struct rec_sensor s[2])
+{
+	memset(s, 0, 2 * sizeof(*s));
+	s[0].info.chip = "FXAS21002C";
+	s[0].info.kind = SENSOR_KIND_GYRO;
+	s[0].info.who_am_i = 0xD7;
+	s[0].info.raw_bits = 16;
+	s[0].info.odr_hz = 200.0;
+	s[0].info.full_scale = 250 * M_PI / 180;
+	s[0].info.scale = 7.8125e-3 * M_PI / 180;
+	s[0].info.unit = "rad/s";
+	strcpy(s[0].info.range_label, "250dps");
+	s[0].info.oversampling = "none";
+	s[0].info.has_temp = true;
+	s[0].info.temp_scale = 1.0;
+	s[0].info.n_config_regs = 5;
+	{
+		const uint8_t regs[5][2] = { { 0x0D, 0x03 }, { 0x15, 0 }, { 0x09, 0 }, { 0x14, 0 }, { 0x13, 0x0A } };
+		memcpy(s[0].info.config_regs, regs, sizeof(regs));
+	}
+	s[0].i2c_bus = 1;
+	s[0].i2c_addr = 0x21;
+	s[1].info.chip = "MMA8451Q";
+	s[1].info.kind = SENSOR_KIND_ACCEL;
+	s[1].info.who_am_i = 0x1A;
+	s[1].info.raw_bits = 14;
+	s[1].info.odr_hz = 200.0;
+	s[1].info.full_scale = 2 * 9.80665;
+	s[1].info.scale = 9.80665 / 4096;
+	s[1].info.unit = "m/s^2";
+	strcpy(s[1].info.range_label, "2g");
+	s[1].info.oversampling = "high-res+lnoise";
+	s[1].i2c_bus = 1;
+	s[1].i2c_addr = 0x1D;
+}
+
+static struct rec *open_rec(const char *path, unsigned int n, struct rec_sensor *s)
+{
+	struct rec_header h = { .t0_real_ns = 1700000000123456789LL, .t0_mono_ns = T0,
+				.hostname = "benchhost", .daemon_version = "imulogd 0.1.0",
+				.n_sensors = n, .sensors = s };
+	int err = 1;
+	struct rec *r = rec_open(path, &h, &err);
+
+	assert_non_null(r);
+	assert_int_equal(err, 0);
+	return r;
+}
+
+static const struct rec_end zero_ends[2];
+
+static void test_header(void **state)
+{
+	struct tmp *t = *state;
+	struct rec_sensor s[2];
+	struct rd_file f;
+	const uint8_t *d;
+
+	make_sensors(s);
+	assert_int_equal(rec_close(open_rec(t->path, 2, s), zero_ends, REC_STOP_SIGINT, T0 + 5), 0);
+	assert_int_equal(rd_parse(&f, t->path), 0);
+	assert_string_equal(f.error, "");
+	assert_int_equal(f.header_len, 408); /* 144 + 2*128 + 4 = 404, padded to 8 */
+	assert_int_equal(f.n_sensors, 2);
+	assert_int_equal(f.desc_len, 128);
+	assert_int_equal(rd_i64(f.data + 24), 1700000000123456789LL);
+	assert_int_equal(rd_i64(f.data + 32), T0);
+	assert_string_equal((const char *)f.data + 40, "benchhost");
+	assert_string_equal((const char *)f.data + 104, "imulogd 0.1.0");
+	d = rd_desc(&f, 0);
+	assert_int_equal(d[0], 0);
+	assert_int_equal(d[1], 1);
+	assert_int_equal(d[2], 3);
+	assert_int_equal(d[3], 0xD7);
+	assert_memory_equal(d + 4, "FXAS21002C\0\0\0\0\0\0", 16);
+	assert_int_equal(rd_u16(d + 20), 1);
+	assert_int_equal(d[22], 0x21);
+	assert_int_equal(d[23], 16);
+	assert_true(rd_f64(d + 24) == 200.0);
+	assert_true(fabs(rd_f64(d + 32) - 4.363323) < 1e-6);
+	assert_true(rd_f64(d + 40) == 7.8125e-3 * M_PI / 180);
+	assert_string_equal((const char *)d + 48, "rad/s");
+	assert_string_equal((const char *)d + 64, "250dps");
+	assert_string_equal((const char *)d + 80, "none");
+	assert_memory_equal(d + 96, "XYZ\0", 4);
+	assert_int_equal((int8_t)d[100], 1);
+	assert_int_equal((int8_t)d[101], 1);
+	assert_int_equal((int8_t)d[102], 1);
+	assert_int_equal(d[103], 1);
+	assert_true(rd_f64(d + 104) == 1.0);
+	assert_memory_equal(d + 112, "\x0D\x03\x15\x00\x09\x00\x14\x00\x13\x0A\x00\x00\x00\x00\x00\x00", 16);
+	d = rd_desc(&f, 1);
+	assert_int_equal(d[0], 1);
+	assert_int_equal(d[1], 2);
+	assert_int_equal(d[3], 0x1A);
+	assert_int_equal(d[22], 0x1D);
+	assert_int_equal(d[23], 14);
+	assert_string_equal((const char *)d + 48, "m/s^2");
+	assert_string_equal((const char *)d + 80, "high-res+lnoise");
+	assert_int_equal(d[103], 0);
+	assert_true(rd_f64(d + 104) == 0.0);
+	/* Closed with nothing recorded: exactly one END block, one record per sensor. */
+	assert_int_equal(f.n_blocks, 1);
+	assert_int_equal(f.blocks[0].type, REC_TYPE_END);
+	assert_int_equal(f.blocks[0].n, 2);
+	assert_int_equal(rd_u16(rd_record(&f.blocks[0], 1) + 28), REC_STOP_SIGINT);
+	rd_free(&f);
+}
+
+static void test_header_single_sensor_and_hostname(void **state)
+{
+	struct tmp *t = *state;
+	struct rec_sensor s[2];
+	struct rec_header h;
+	struct rd_file f;
+	char host[65] = "";
+	struct rec *r;
+	int err;
+
+	make_sensors(s);
+	h = (struct rec_header){ .t0_real_ns = 1, .t0_mono_ns = 2, .hostname = NULL,
+				 .daemon_version = "imulogd 0.1.0", .n_sensors = 1, .sensors = s };
+	r = rec_open(t->path, &h, &err);
+	assert_non_null(r);
+	assert_int_equal(rec_close(r, NULL, 0, 3), 0);
+	assert_int_equal(rd_parse(&f, t->path), 0);
+	assert_int_equal(f.header_len, 280); /* format.md §5 worked example */
+	gethostname(host, sizeof(host) - 1);
+	assert_memory_equal(f.data + 40, host, strlen(host));
+	assert_int_equal(f.n_blocks, 0);
+	rd_free(&f);
+}
+
+static void test_records_and_end(void **state)
+{
+	struct tmp *t = *state;
+	struct rec_sensor s[2];
+	struct rec_end ends[2] = { { 2, 3, 4, 1 }, { 1, 0, 0, 0 } };
+	const int16_t raw0[3] = { -32768, 32767, -1 }, raw1[3] = { -8192, 8191, 4096 };
+	struct rd_file f;
+	const uint8_t *p;
+	struct rec *r;
+	char longtext[80];
+
+	make_sensors(s);
+	r = open_rec(t->path, 2, s);
+	memset(longtext, 'x', sizeof(longtext));
+	longtext[79] = '\0';
+	assert_int_equal(rec_event(r, 0xFF, REC_EVENT_START, T0 + 1, "timer mode"), 0);
+	assert_int_equal(rec_sample(r, 0, 0, T0 + 10, raw0, 0), 0);
+	assert_int_equal(rec_sample(r, 1, 0, T0 + 11, raw1, REC_SAMPLE_RETRIED), 0);
+	assert_int_equal(rec_gap(r, 0, 3, T0 + 10, T0 + 30, 1, REC_GAP_OVERWRITE), 0);
+	assert_int_equal(rec_sample(r, 0, 4, T0 + 30, raw0, REC_SAMPLE_OVERWRITE), 0);
+	assert_int_equal(rec_temp(r, 0, -25, T0 + 40), 0);
+	assert_int_equal(rec_event(r, 0, REC_EVENT_READ_ERROR, T0 + 50, longtext), 0);
+	assert_int_equal(rec_close(r, ends, REC_STOP_SIGTERM, T0 + 99), 0);
+
+	assert_int_equal(rd_parse(&f, t->path), 0);
+	assert_string_equal(f.error, "");
+	assert_int_equal(f.tail, 0);
+	/* Flush order EVENT, GAP, SAMPLE, TEMP, then END. */
+	assert_int_equal(f.n_blocks, 5);
+	assert_int_equal(f.blocks[0].type, REC_TYPE_EVENT);
+	assert_int_equal(f.blocks[1].type, REC_TYPE_GAP);
+	assert_int_equal(f.blocks[2].type, REC_TYPE_SAMPLE);
+	assert_int_equal(f.blocks[3].type, REC_TYPE_TEMP);
+	assert_int_equal(f.blocks[4].type, REC_TYPE_END);
+	for (int i = 0; i < 5; i++)
+		assert_int_equal(f.blocks[i].seq, i);
+
+	/* EVENT */
+	assert_int_equal(f.blocks[0].len, 64);
+	assert_int_equal(f.blocks[0].n, 2);
+	p = rd_record(&f.blocks[0], 0);
+	assert_int_equal(p[1], 0xFF);
+	assert_int_equal(rd_u16(p + 4), REC_EVENT_START);
+	assert_int_equal(rd_i64(p + 8), T0 + 1);
+	assert_string_equal((const char *)p + 16, "timer mode");
+	p = rd_record(&f.blocks[0], 1);
+	assert_int_equal(rd_u16(p + 4), REC_EVENT_READ_ERROR);
+	assert_memory_equal(p + 16, longtext, 48); /* truncated to the 48-byte field */
+
+	/* GAP */
+	assert_int_equal(f.blocks[1].len, 32);
+	p = rd_record(&f.blocks[1], 0);
+	assert_int_equal(p[1], 0);
+	assert_int_equal(rd_u32(p + 4), 3);
+	assert_int_equal(rd_i64(p + 8), T0 + 10);
+	assert_int_equal(rd_i64(p + 16), T0 + 30);
+	assert_int_equal(rd_u32(p + 24), 1);
+	assert_int_equal(rd_u16(p + 28), REC_GAP_OVERWRITE);
+	assert_int_equal(rd_u16(p + 30), 0);
+
+	/* SAMPLE */
+	assert_int_equal(f.blocks[2].len, 24);
+	assert_int_equal(f.blocks[2].n, 3);
+	p = rd_record(&f.blocks[2], 0);
+	assert_int_equal(p[1], 0);
+	assert_int_equal(rd_u32(p + 4), 0);
+	assert_int_equal(rd_i64(p + 8), T0 + 10);
+	assert_int_equal((int16_t)rd_u16(p + 16), -32768);
+	assert_int_equal((int16_t)rd_u16(p + 18), 32767);
+	assert_int_equal((int16_t)rd_u16(p + 20), -1);
+	assert_int_equal(rd_u16(p + 22), 0);
+	p = rd_record(&f.blocks[2], 1);
+	assert_int_equal(p[1], 1);
+	assert_int_equal((int16_t)rd_u16(p + 16), -8192);
+	assert_int_equal((int16_t)rd_u16(p + 18), 8191);
+	assert_int_equal(rd_u16(p + 22), REC_SAMPLE_RETRIED);
+	p = rd_record(&f.blocks[2], 2);
+	assert_int_equal(rd_u32(p + 4), 4); /* 1 + 3 lost: seq continues after the gap */
+	assert_int_equal(rd_u16(p + 22), REC_SAMPLE_OVERWRITE);
+
+	/* TEMP */
+	assert_int_equal(f.blocks[3].len, 16);
+	p = rd_record(&f.blocks[3], 0);
+	assert_int_equal((int16_t)rd_u16(p + 4), -25);
+	assert_int_equal(rd_u16(p + 6), 0);
+	assert_int_equal(rd_i64(p + 8), T0 + 40);
+
+	/* END */
+	assert_int_equal(f.blocks[4].len, 32);
+	assert_int_equal(f.blocks[4].n, 2);
+	p = rd_record(&f.blocks[4], 0);
+	assert_int_equal(p[1], 0);
+	assert_int_equal(rd_u32(p + 4), 2);
+	assert_int_equal(rd_u32(p + 8), 3);
+	assert_int_equal(rd_u32(p + 12), 4);
+	assert_int_equal(rd_i64(p + 16), T0 + 99);
+	assert_int_equal(rd_u32(p + 24), 1);
+	assert_int_equal(rd_u16(p + 28), REC_STOP_SIGTERM);
+	p = rd_record(&f.blocks[4], 1);
+	assert_int_equal(p[1], 1);
+	assert_int_equal(rd_u32(p + 4), 1);
+	rd_free(&f);
+}
+
+static void test_gap_flushed_before_sample(void **state)
+{
+	struct tmp *t = *state;
+	struct rec_sensor s[2];
+	const int16_t raw[3] = { 1, 2, 3 };
+	struct rd_file f;
+	struct rec *r;
+
+	make_sensors(s);
+	r = open_rec(t->path, 1, s);
+	assert_int_equal(rec_sample(r, 0, 0, T0 + 1, raw, 0), 0);
+	assert_int_equal(rec_sample(r, 0, 1, T0 + 2, raw, 0), 0);
+	assert_int_equal(rec_gap(r, 0, 5, T0 + 2, T0 + 40, 2, REC_GAP_READ_ERROR), 0);
+	assert_int_equal(rec_sample(r, 0, 7, T0 + 40, raw, 0), 0);
+	assert_int_equal(rec_flush(r), 0);
+	assert_int_equal(rec_blocks_written(r), 2);
+	assert_int_equal(rec_close(r, zero_ends, 0, T0 + 50), 0);
+	assert_int_equal(rd_parse(&f, t->path), 0);
+	assert_int_equal(f.n_blocks, 3);
+	assert_int_equal(f.blocks[0].type, REC_TYPE_GAP);
+	assert_int_equal(f.blocks[1].type, REC_TYPE_SAMPLE);
+	assert_int_equal(f.blocks[1].n, 3);
+	assert_int_equal(f.blocks[2].type, REC_TYPE_END);
+	rd_free(&f);
+}
+
+static void test_sample_block_flushed_at_4096(void **state)
+{
+	struct tmp *t = *state;
+	struct rec_sensor s[2];
+	const int16_t raw[3] = { 0, 0, 0 };
+	struct rd_file f;
+	struct rec *r;
+
+	make_sensors(s);
+	r = open_rec(t->path, 1, s);
+	assert_int_equal(rec_temp(r, 0, 20, T0), 0);
+	for (uint32_t i = 0; i < 4095; i++)
+		assert_int_equal(rec_sample(r, 0, i, T0 + i, raw, 0), 0);
+	assert_int_equal(rec_blocks_written(r), 0);
+	assert_int_equal(rec_sample(r, 0, 4095, T0 + 4095, raw, 0), 0);
+	/* The 4096th record flushes the SAMPLE block and, with it, the pending TEMP block. */
+	assert_int_equal(rec_blocks_written(r), 2);
+	assert_int_equal(rec_sample(r, 0, 4096, T0 + 4096, raw, 0), 0);
+	assert_int_equal(rec_close(r, zero_ends, 0, T0 + 5000), 0);
+	assert_int_equal(rd_parse(&f, t->path), 0);
+	assert_string_equal(f.error, "");
+	assert_int_equal(f.n_blocks, 4);
+	assert_int_equal(f.blocks[0].type, REC_TYPE_SAMPLE);
+	assert_int_equal(f.blocks[0].n, 4096);
+	assert_int_equal(f.blocks[1].type, REC_TYPE_TEMP);
+	assert_int_equal(f.blocks[2].type, REC_TYPE_SAMPLE);
+	assert_int_equal(f.blocks[2].n, 1);
+	assert_int_equal(rd_u32(rd_record(&f.blocks[2], 0) + 4), 4096);
+	for (uint32_t i = 0; i < 4096; i++)
+		assert_int_equal(rd_u32(rd_record(&f.blocks[0], i) + 4), i);
+	assert_int_equal(f.blocks[3].type, REC_TYPE_END);
+	rd_free(&f);
+}
+
+static void test_time_based_flush(void **state)
+{
+	struct tmp *t = *state;
+	struct rec_sensor s[2];
+	const int16_t raw[3] = { 0, 0, 0 };
+	struct rec *r;
+
+	make_sensors(s);
+	r = open_rec(t->path, 1, s);
+	assert_int_equal(rec_sample(r, 0, 0, T0 + 1000, raw, 0), 0);
+	assert_int_equal(rec_tick(r, T0 + 1000 + 499999999), 0);
+	assert_int_equal(rec_blocks_written(r), 0);
+	assert_int_equal(rec_tick(r, T0 + 1000 + 500000000), 0);
+	assert_int_equal(rec_blocks_written(r), 1);
+	/* An EVENT alone (no samples, e.g. every read failing) is flushed by the same rule. */
+	assert_int_equal(rec_event(r, 0, REC_EVENT_READ_ERROR, T0 + 2 * 1000000000LL, "EIO"), 0);
+	assert_int_equal(rec_tick(r, T0 + 2 * 1000000000LL + 500000000), 0);
+	assert_int_equal(rec_blocks_written(r), 2);
+	assert_int_equal(rec_close(r, zero_ends, 0, T0 + 3 * 1000000000LL), 0);
+}
+
+static void test_dev_full_at_open(void **state)
+{
+	struct rec_sensor s[2];
+	struct rec_header h;
+	int fd, err = 0;
+
+	(void)state;
+	make_sensors(s);
+	h = (struct rec_header){ .t0_real_ns = 1, .t0_mono_ns = 2, .hostname = "h",
+				 .daemon_version = "imulogd", .n_sensors = 2, .sensors = s };
+	fd = open("/dev/full", O_WRONLY);
+	assert_true(fd >= 0);
+	assert_null(rec_open_fd(fd, "/dev/full", &h, &err));
+	assert_int_equal(err, -ENOSPC);
+}
+
+static void test_disk_full_during_run(void **state)
+{
+	struct tmp *t = *state;
+	struct rec_sensor s[2];
+	struct rec_header h;
+	const int16_t raw[3] = { 7, 8, 9 };
+	struct rd_file f;
+	struct rec *r;
+	int fd, full, err = 0;
+
+	make_sensors(s);
+	h = (struct rec_header){ .t0_real_ns = 1, .t0_mono_ns = T0, .hostname = "h",
+				 .daemon_version = "imulogd", .n_sensors = 1, .sensors = s };
+	fd = open(t->path, O_WRONLY | O_CREAT | O_EXCL, 0644);
+	assert_true(fd >= 0);
+	r = rec_open_fd(fd, t->path, &h, &err);
+	assert_non_null(r);
+	assert_int_equal(rec_sample(r, 0, 0, T0 + 1, raw, 0), 0);
+	assert_int_equal(rec_flush(r), 0); /* one good block on disk */
+	/* Fault injection at fd level: the recorder's fd now refers to /dev/full. */
+	full = open("/dev/full", O_WRONLY);
+	assert_true(full >= 0);
+	assert_int_equal(dup2(full, fd), fd);
+	close(full);
+	assert_int_equal(rec_sample(r, 0, 1, T0 + 2, raw, 0), 0); /* queued only */
+	assert_int_equal(rec_flush(r), -ENOSPC);
+	assert_int_equal(rec_error(r), -ENOSPC);
+	assert_int_equal(rec_sample(r, 0, 2, T0 + 3, raw, 0), -ENOSPC); /* sticky */
+	assert_int_equal(rec_tick(r, T0 + 10 * 1000000000LL), -ENOSPC);
+	assert_int_equal(rec_close(r, zero_ends, REC_STOP_IO_ERROR, T0 + 4), -ENOSPC);
+	/* What was written before the failure is still a valid recording. */
+	assert_int_equal(rd_parse(&f, t->path), 0);
+	assert_int_equal(f.n_blocks, 1);
+	assert_int_equal(f.blocks[0].type, REC_TYPE_SAMPLE);
+	rd_free(&f);
+}
+
+static void test_refuses_to_overwrite(void **state)
+{
+	struct tmp *t = *state;
+	struct rec_sensor s[2];
+	struct rec_header h;
+	struct stat st;
+	FILE *fp;
+	int err = 0;
+
+	make_sensors(s);
+	fp = fopen(t->path, "w");
+	fputs("precious", fp);
+	fclose(fp);
+	h = (struct rec_header){ .n_sensors = 1, .sensors = s, .daemon_version = "imulogd" };
+	assert_null(rec_open(t->path, &h, &err));
+	assert_int_equal(err, -EEXIST);
+	assert_int_equal(stat(t->path, &st), 0);
+	assert_int_equal(st.st_size, 8);
+}
+
+static void test_outpath(void **state)
+{
+	struct tmp *t = *state;
+	char buf[PATH_MAX], want[PATH_MAX], slash[128];
+
+	/* 2023-11-14T22:13:20Z */
+	assert_int_equal(outpath_resolve(t->dir, 1700000000LL * 1000000000LL + 5, buf, sizeof(buf)), 0);
+	snprintf(want, sizeof(want), "%s/imulog-20231114T221320Z.imlog", t->dir);
+	assert_string_equal(buf, want);
+	snprintf(slash, sizeof(slash), "%s/", t->dir);
+	assert_int_equal(outpath_resolve(slash, 1700000000LL * 1000000000LL, buf, sizeof(buf)), 0);
+	assert_string_equal(buf, want);
+	assert_int_equal(outpath_resolve(t->path, 0, buf, sizeof(buf)), 0);
+	assert_string_equal(buf, t->path);
+	assert_int_equal(outpath_resolve(t->dir, 0, buf, 10), -ENAMETOOLONG);
+}
+
+int main(void)
+{
+	const struct CMUnitTest tests[] = {
+		cmocka_unit_test_setup_teardown(test_header, setup, teardown),
+		cmocka_unit_test_setup_teardown(test_header_single_sensor_and_hostname, setup, teardown),
+		cmocka_unit_test_setup_teardown(test_records_and_end, setup, teardown),
+		cmocka_unit_test_setup_teardown(test_gap_flushed_before_sample, setup, teardown),
+		cmocka_unit_test_setup_teardown(test_sample_block_flushed_at_4096, setup, teardown),
+		cmocka_unit_test_setup_teardown(test_time_based_flush, setup, teardown),
+		cmocka_unit_test(test_dev_full_at_open),
+		cmocka_unit_test_setup_teardown(test_disk_full_during_run, setup, teardown),
+		cmocka_unit_test_setup_teardown(test_refuses_to_overwrite, setup, teardown),
+		cmocka_unit_test_setup_teardown(test_outpath, setup, teardown),
+	};
+	return cmocka_run_group_tests(tests, NULL, NULL);
+}

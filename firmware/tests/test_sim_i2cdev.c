@@ -1,0 +1,256 @@
+/*
+ * test_sim_i2cdev.c - i2c-dev ioctl/read/write semantics of the simulator, and the scenario
+ * parser.  Includes the sources (no interposition involved).
+ */
+#include <stdarg.h>
+#include <stddef.h>
+#include <stdint.h>
+#include <setjmp.h>
+#include <cmocka.h>
+
+#include <errno.h>
+#include <stdio.h>
+#include <string.h>
+#include <unistd.h>
+#include <linux/i2c-dev.h>
+
+#include "noise.c"
+#include "scenario.c"
+#include "fxas_model.c"
+#include "mma_model.c"
+#include "i2cdev.c"
+
+#define MS 1000000ll
+
+struct rig {
+	struct scenario scn;
+	struct fxas g;
+	struct mma a;
+	struct i2cdev_bus bus;
+	struct i2cdev_file file;
+};
+
+static int rig_setup(void **state)
+{
+	static struct rig r;
+	memset(&r, 0, sizeof(r));
+	scenario_defaults(&r.scn);
+	sim_fxas_init(&r.g, &r.scn.gyro, r.scn.seed, 0);
+	sim_mma_init(&r.a, &r.scn.accel, r.scn.seed, 0);
+	sim_i2c_bus_init(&r.bus);
+	assert_int_equal(sim_i2c_bus_add(&r.bus, &r.g.chip), 0);
+	assert_int_equal(sim_i2c_bus_add(&r.bus, &r.a.chip), 0);
+	sim_i2c_file_init(&r.file);
+	*state = &r;
+	return 0;
+}
+
+static long rdwr(struct rig *r, struct i2c_msg *m, unsigned n, int64_t now)
+{
+	struct i2c_rdwr_ioctl_data d = { m, n };
+	return sim_i2c_ioctl(&r->bus, &r->file, I2C_RDWR, (unsigned long)&d, now);
+}
+
+static long reg_read(struct rig *r, uint16_t addr, uint8_t reg, uint8_t *buf, uint16_t n,
+		     int64_t now)
+{
+	struct i2c_msg m[2] = { { addr, 0, 1, &reg }, { addr, I2C_M_RD, n, buf } };
+	return rdwr(r, m, 2, now);
+}
+
+static void test_funcs(void **state)
+{
+	struct rig *r = *state;
+	unsigned long f = 0;
+	assert_int_equal(sim_i2c_ioctl(&r->bus, &r->file, I2C_FUNCS, (unsigned long)&f, 0), 0);
+	assert_true(f & I2C_FUNC_I2C);
+	assert_true((f & I2C_FUNC_SMBUS_EMUL) == I2C_FUNC_SMBUS_EMUL);
+	assert_false(f & I2C_FUNC_10BIT_ADDR);
+	assert_int_equal(sim_i2c_ioctl(&r->bus, &r->file, 0x1234, 0, 0), -ENOTTY);
+}
+
+static void test_rdwr_who_am_i(void **state)
+{
+	struct rig *r = *state;
+	uint8_t b = 0;
+	assert_int_equal(reg_read(r, 0x21, 0x0C, &b, 1, 0), 2); /* returns nmsgs */
+	assert_int_equal(b, 0xD7);
+	assert_int_equal(reg_read(r, 0x1D, 0x0D, &b, 1, 0), 2);
+	assert_int_equal(b, 0x1A);
+}
+
+static void test_absent_address_enxio(void **state)
+{
+	struct rig *r = *state;
+	uint8_t b[4] = { 0xAA, 0xAA, 0xAA, 0xAA };
+	assert_int_equal(reg_read(r, 0x20, 0x0C, b, 4, 0), -ENXIO);
+	assert_int_equal(reg_read(r, 0x1C, 0x0D, b, 4, 0), -ENXIO);
+	for (int i = 0; i < 4; i++)
+		assert_int_equal(b[i], 0xAA); /* nothing transferred */
+	/* an absent chip from the scenario */
+	r->bus.nchips = 1;
+	assert_int_equal(reg_read(r, 0x1D, 0x0D, b, 1, 0), -ENXIO);
+}
+
+static void test_rdwr_limits_einval(void **state)
+{
+	struct rig *r = *state;
+	static struct i2c_msg m[43];
+	static uint8_t big[8193];
+	uint8_t reg = 0x0C;
+
+	for (int i = 0; i < 43; i++)
+		m[i] = (struct i2c_msg){ 0x21, 0, 1, &reg };
+	assert_int_equal(rdwr(r, m, 43, 0), -EINVAL);
+	assert_int_equal(rdwr(r, m, 42, 0), 42);
+	assert_int_equal(rdwr(r, m, 0, 0), -EINVAL);
+	assert_int_equal(rdwr(r, NULL, 1, 0), -EINVAL);
+	struct i2c_msg l[2] = { { 0x21, 0, 1, &reg }, { 0x21, I2C_M_RD, 8193, big } };
+	assert_int_equal(rdwr(r, l, 2, 0), -EINVAL);
+	l[1].len = 8192;
+	assert_int_equal(rdwr(r, l, 2, 0), 2);
+	l[1].flags |= I2C_M_TEN;
+	assert_int_equal(rdwr(r, l, 2, 0), -EOPNOTSUPP);
+}
+
+static void test_nack_window_eremoteio(void **state)
+{
+	struct rig *r = *state;
+	uint8_t w[2] = { MMA_REG_CTRL_REG2, 0x40 }, b;
+	struct i2c_msg m = { 0x1D, 0, 2, w };
+	assert_int_equal(rdwr(r, &m, 1, 5 * MS), 1);
+	assert_int_equal(reg_read(r, 0x1D, 0x2B, &b, 1, 5 * MS + 10000), -EREMOTEIO);
+	assert_int_equal(reg_read(r, 0x1D, 0x2B, &b, 1, 6 * MS), 2);
+	assert_int_equal(b, 0);
+	/* FXAS: reset write not ACKed */
+	w[0] = FXAS_REG_CTRL_REG1;
+	m.addr = 0x21;
+	assert_int_equal(rdwr(r, &m, 1, 5 * MS), -EREMOTEIO);
+}
+
+static void test_slave_and_smbus(void **state)
+{
+	struct rig *r = *state;
+	union i2c_smbus_data d;
+	struct i2c_smbus_ioctl_data s = { I2C_SMBUS_READ, 0x0C, I2C_SMBUS_BYTE_DATA, &d };
+
+	assert_int_equal(sim_i2c_ioctl(&r->bus, &r->file, I2C_SLAVE, 0x80, 0), -EINVAL);
+	assert_int_equal(sim_i2c_ioctl(&r->bus, &r->file, I2C_SLAVE_FORCE, 0x80, 0), -EINVAL);
+	/* no address set yet: address 0 is absent */
+	assert_int_equal(sim_i2c_ioctl(&r->bus, &r->file, I2C_SMBUS, (unsigned long)&s, 0), -ENXIO);
+	assert_int_equal(sim_i2c_ioctl(&r->bus, &r->file, I2C_SLAVE, 0x21, 0), 0);
+	assert_int_equal(sim_i2c_ioctl(&r->bus, &r->file, I2C_SMBUS, (unsigned long)&s, 0), 0);
+	assert_int_equal(d.byte, 0xD7);
+	/* write byte data, read back as word (little-endian: CTRL_REG0 low, RT_CFG high) */
+	s.read_write = I2C_SMBUS_WRITE;
+	s.command = FXAS_REG_CTRL_REG0;
+	d.byte = 0x03;
+	assert_int_equal(sim_i2c_ioctl(&r->bus, &r->file, I2C_SMBUS, (unsigned long)&s, 0), 0);
+	s.read_write = I2C_SMBUS_READ;
+	s.size = I2C_SMBUS_WORD_DATA;
+	assert_int_equal(sim_i2c_ioctl(&r->bus, &r->file, I2C_SMBUS, (unsigned long)&s, 0), 0);
+	assert_int_equal(d.word, 0x0003);
+	/* I2C block read of 3 bytes from WHO_AM_I */
+	s.size = I2C_SMBUS_I2C_BLOCK_DATA;
+	s.command = 0x0C;
+	d.block[0] = 3;
+	assert_int_equal(sim_i2c_ioctl(&r->bus, &r->file, I2C_SMBUS, (unsigned long)&s, 0), 0);
+	assert_int_equal(d.block[0], 3);
+	assert_int_equal(d.block[1], 0xD7);
+	assert_int_equal(d.block[2], 0x03);
+	d.block[0] = 33;
+	assert_int_equal(sim_i2c_ioctl(&r->bus, &r->file, I2C_SMBUS, (unsigned long)&s, 0), -EINVAL);
+	/* quick and byte (pointer-setting) commands */
+	s.size = I2C_SMBUS_QUICK;
+	s.read_write = I2C_SMBUS_WRITE;
+	assert_int_equal(sim_i2c_ioctl(&r->bus, &r->file, I2C_SMBUS, (unsigned long)&s, 0), 0);
+	s.size = I2C_SMBUS_BYTE;
+	s.command = 0x0C;
+	assert_int_equal(sim_i2c_ioctl(&r->bus, &r->file, I2C_SMBUS, (unsigned long)&s, 0), 0);
+	s.read_write = I2C_SMBUS_READ;
+	assert_int_equal(sim_i2c_ioctl(&r->bus, &r->file, I2C_SMBUS, (unsigned long)&s, 0), 0);
+	assert_int_equal(d.byte, 0xD7);
+	s.size = 99;
+	assert_int_equal(sim_i2c_ioctl(&r->bus, &r->file, I2C_SMBUS, (unsigned long)&s, 0), -EINVAL);
+}
+
+static void test_read_write_fd(void **state)
+{
+	struct rig *r = *state;
+	uint8_t reg = 0x0D, b = 0;
+	assert_int_equal(sim_i2c_ioctl(&r->bus, &r->file, I2C_SLAVE, 0x1D, 0), 0);
+	assert_int_equal(sim_i2c_write(&r->bus, &r->file, &reg, 1, 0), 1);
+	assert_int_equal(sim_i2c_read(&r->bus, &r->file, &b, 1, 0), 1);
+	assert_int_equal(b, 0x1A);
+	assert_int_equal(sim_i2c_ioctl(&r->bus, &r->file, I2C_SLAVE, 0x1C, 0), 0);
+	assert_int_equal(sim_i2c_read(&r->bus, &r->file, &b, 1, 0), -ENXIO);
+}
+
+static const char *write_tmp(const char *text)
+{
+	static char path[64];
+	snprintf(path, sizeof(path), "/tmp/test_sim_scn_%d.txt", (int)getpid());
+	FILE *f = fopen(path, "w");
+	assert_non_null(f);
+	fputs(text, f);
+	fclose(f);
+	return path;
+}
+
+static void test_scenario_parse(void **state)
+{
+	struct scenario s;
+	char err[SCN_ERR_MAX], want[SCN_ERR_MAX + 64];
+	(void)state;
+
+	scenario_defaults(&s);
+	assert_int_equal(s.bus, 1);
+	assert_int_equal(s.gyro.address, 0x21);
+	assert_int_equal(s.accel.address, 0x1D);
+	const char *p = write_tmp("# comment\nseed = 42\nbus=3\n[gyro]\naddress = 0x20 # SA0 low\n"
+				  "white_noise = 0.01\nbias = 1, 2 3\n[accel]\npresent = no\n"
+				  "gravity = 0 -1 0\n");
+	assert_int_equal(scenario_load(&s, p, err, sizeof(err)), 0);
+	assert_int_equal(s.seed, 42);
+	assert_int_equal(s.bus, 3);
+	assert_int_equal(s.gyro.address, 0x20);
+	assert_true(s.gyro.white_noise[2] == 0.01);
+	assert_true(s.gyro.bias[1] == 2.0);
+	assert_false(s.accel.present);
+	assert_true(s.accel.gravity[1] == -1.0);
+
+	scenario_defaults(&s);
+	p = write_tmp("[gyro]\n\nfrobnicate = 1\n");
+	assert_int_equal(scenario_load(&s, p, err, sizeof(err)), -1);
+	snprintf(want, sizeof(want), "%s:3: unknown key 'frobnicate'", p);
+	assert_string_equal(err, want);
+	p = write_tmp("[accel]\ntemperature_c = 30\n");
+	assert_int_equal(scenario_load(&s, p, err, sizeof(err)), -1);
+	assert_non_null(strstr(err, ":2: key 'temperature_c' is not allowed"));
+	p = write_tmp("[gyro]\nbias = 1 x 3\n");
+	assert_int_equal(scenario_load(&s, p, err, sizeof(err)), -1);
+	assert_non_null(strstr(err, ":2: bias:"));
+	p = write_tmp("[gyro]\naddress = 0x80\n");
+	assert_int_equal(scenario_load(&s, p, err, sizeof(err)), -1);
+	p = write_tmp("[magnet]\n");
+	assert_int_equal(scenario_load(&s, p, err, sizeof(err)), -1);
+	p = write_tmp("seed = 1\nseed = 2\n");
+	assert_int_equal(scenario_load(&s, p, err, sizeof(err)), -1);
+	unlink(p);
+	assert_int_equal(scenario_load(&s, "/nonexistent/x", err, sizeof(err)), -1);
+}
+
+int main(void)
+{
+	const struct CMUnitTest tests[] = {
+		cmocka_unit_test_setup(test_funcs, rig_setup),
+		cmocka_unit_test_setup(test_rdwr_who_am_i, rig_setup),
+		cmocka_unit_test_setup(test_absent_address_enxio, rig_setup),
+		cmocka_unit_test_setup(test_rdwr_limits_einval, rig_setup),
+		cmocka_unit_test_setup(test_nack_window_eremoteio, rig_setup),
+		cmocka_unit_test_setup(test_slave_and_smbus, rig_setup),
+		cmocka_unit_test_setup(test_read_write_fd, rig_setup),
+		cmocka_unit_test(test_scenario_parse),
+	};
+	return cmocka_run_group_tests(tests, NULL, NULL);
+}

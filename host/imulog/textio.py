@@ -1,0 +1,165 @@
+"""Load sample data written by other loggers: ``.npy`` (N×k) and CSV / whitespace-separated text.
+
+One column per axis; optionally one column of timestamps in seconds. Lines starting with ``#`` are
+comments; a first non-comment line that is not numeric is taken as column names.
+"""
+
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass
+
+import numpy as np
+
+__all__ = ["TextData", "TextDataError", "is_npy", "load"]
+
+NPY_MAGIC = b"\x93NUMPY"
+
+
+class TextDataError(ValueError):
+    """The file cannot be read as a numeric table; the message is one line naming the file."""
+
+
+@dataclass(frozen=True)
+class TextData:
+    """Numeric samples loaded from a table.
+
+    Attributes
+    ----------
+    values : ndarray of float64, shape (N, k)
+        Data columns (time column removed), one per axis.
+    names : tuple of str
+        Column names (from a header line, else ``col0``, ``col1``, ... by file column index).
+    t_s : ndarray of float64, shape (N,), or None
+        Timestamps from the time column, s.
+    """
+
+    values: np.ndarray
+    names: tuple[str, ...]
+    t_s: np.ndarray | None
+
+
+def is_npy(path: str | os.PathLike) -> bool:
+    """True if the file starts with the ``.npy`` magic."""
+    with open(path, "rb") as f:
+        return f.read(6) == NPY_MAGIC
+
+
+def _is_number(cell: str) -> bool:
+    try:
+        float(cell)
+    except ValueError:
+        return False
+    return True
+
+
+def _split(line: str, delim: str | None) -> list[str]:
+    return [c.strip() for c in line.split(delim)] if delim else line.split()
+
+
+def _diagnose(name: str, lines: list[str], delim: str | None, first: int) -> TextDataError:
+    """Find the first bad line (only run after the fast parser failed)."""
+    width = None
+    for no, line in enumerate(lines[first:], start=first + 1):
+        if not line.strip() or line.lstrip().startswith("#"):
+            continue
+        cells = _split(line.split("#", 1)[0], delim)
+        if width is None:
+            width = len(cells)
+        if len(cells) != width:
+            return TextDataError(
+                f"{name}: line {no} has {len(cells)} columns, expected {width} (ragged rows)"
+            )
+        for c in cells:
+            if not _is_number(c):
+                return TextDataError(f"{name}: line {no}: non-numeric cell {c!r}")
+    return TextDataError(f"{name}: cannot parse as a numeric table")
+
+
+def _load_text(path: str) -> tuple[np.ndarray, tuple[str, ...] | None]:
+    try:
+        with open(path, encoding="utf-8", errors="strict") as f:
+            text = f.read()
+    except UnicodeDecodeError:
+        raise TextDataError(f"{path}: not a text file (not UTF-8)") from None
+    lines = text.splitlines()
+    data_idx = [i for i, ln in enumerate(lines) if ln.strip() and not ln.lstrip().startswith("#")]
+    if not data_idx:
+        raise TextDataError(f"{path}: no data rows")
+    first_line = lines[data_idx[0]].split("#", 1)[0]
+    delim = "," if "," in first_line else (";" if ";" in first_line else None)
+    names = None
+    first = data_idx[0]
+    cells = _split(first_line, delim)
+    if not all(_is_number(c) for c in cells):
+        if any(_is_number(c) for c in cells):
+            raise TextDataError(f"{path}: line {first + 1}: non-numeric cell "
+                                f"{next(c for c in cells if not _is_number(c))!r}")
+        names = tuple(cells)
+        first += 1
+    if first >= len(lines) or not any(i >= first for i in data_idx):
+        raise TextDataError(f"{path}: no data rows")
+    try:
+        arr = np.loadtxt(lines[first:], delimiter=delim, comments="#", dtype=np.float64,
+                         ndmin=2)
+    except ValueError:
+        raise _diagnose(path, lines, delim, first) from None
+    return arr, names
+
+
+def load(path: str | os.PathLike, time_column: int | None = None) -> TextData:
+    """Load a ``.npy`` array or a text table.
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        ``.npy`` file (1-D or 2-D numeric array, time on axis 0) or CSV / whitespace text.
+    time_column : int, optional
+        0-based index of a timestamp column in seconds; it is removed from ``values``.
+
+    Returns
+    -------
+    TextData
+
+    Raises
+    ------
+    TextDataError
+        Ragged rows, non-numeric cells (naming the line), wrong shape, no data, bad time column,
+        NaN or infinite values.
+    """
+    name = os.fspath(path)
+    if is_npy(name):
+        try:
+            arr = np.load(name, allow_pickle=False)
+        except ValueError as e:
+            raise TextDataError(f"{name}: cannot load .npy: {e}") from None
+        if arr.dtype.kind not in "iuf":
+            raise TextDataError(f"{name}: .npy dtype {arr.dtype} is not a real numeric type")
+        if arr.ndim == 1:
+            arr = arr[:, None]
+        if arr.ndim != 2:
+            raise TextDataError(f"{name}: .npy shape {arr.shape}: expected (N,) or (N, k)")
+        arr = arr.astype(np.float64)
+        header = None
+    else:
+        arr, header = _load_text(name)
+    n, k = arr.shape
+    if n < 2:
+        raise TextDataError(f"{name}: only {n} row(s) of data")
+    if not np.all(np.isfinite(arr)):
+        row = int(np.nonzero(~np.all(np.isfinite(arr), axis=1))[0][0])
+        raise TextDataError(f"{name}: data row {row + 1} contains NaN or infinity")
+    names = header if header is not None and len(header) == k else tuple(
+        f"col{i}" for i in range(k))
+    t = None
+    if time_column is not None:
+        if not 0 <= time_column < k:
+            raise TextDataError(f"{name}: time column {time_column} does not exist "
+                                f"(file has {k} columns, 0..{k - 1})")
+        t = arr[:, time_column].copy()
+        keep = [i for i in range(k) if i != time_column]
+        arr = arr[:, keep]
+        names = tuple(names[i] for i in keep)
+    if arr.shape[1] == 0:
+        raise TextDataError(f"{name}: no data columns besides the time column")
+    return TextData(values=np.ascontiguousarray(arr), names=names, t_s=t)

@@ -1,0 +1,58 @@
+"""Jitter statistics on synthetic timestamps with known answers."""
+
+import numpy as np
+
+from imulog.format import GAP_DTYPE
+from imulog.jitter import jitter, measured_rate
+
+
+def test_exact_intervals_and_rate_error():
+    # 100 ppm fast clock: period 5 ms / (1 + 1e-4); nominal 200 Hz. Integer ns times.
+    n = 10_001
+    period_ns = 5_000_000 / (1 + 100e-6)
+    seq = np.arange(n)
+    t = np.rint(1e9 + seq * period_ns).astype(np.int64)
+    r = jitter(t, seq, 200.0)
+    assert abs(r.rate_error_ppm - 100.0) < 1e-3
+    assert abs(r.rate_measured_hz - 200.02) < 1e-6
+    dt = np.diff(t)
+    assert r.interval_s.min == dt.min() * 1e-9 and r.interval_s.max == dt.max() * 1e-9
+    assert r.interval_s.mean == (t[-1] - t[0]) / (n - 1) * 1e-9
+    assert r.dropped == r.duplicates == r.out_of_order == 0
+
+
+def test_known_interval_distribution():
+    dt = np.array([4, 6] * 500 + [10], dtype=np.int64) * 1_000_000
+    t = np.concatenate(([0], np.cumsum(dt)))
+    r = jitter(t, np.arange(t.size), 200.0)
+    iv = r.interval_s
+    assert iv.n == 1001 and iv.min == 0.004 and iv.max == 0.010
+    assert abs(iv.mean - dt.mean() * 1e-9) < 1e-15
+    assert abs(iv.p99 - 0.006) < 1e-12
+    assert r.time_gaps == 1 and r.time_gap_samples == 1
+
+
+def test_drops_duplicates_out_of_order_and_gap_records():
+    seq = np.array([0, 1, 2, 5, 6, 6, 7, 12, 9, 13])  # lost 3,4 and 8,10,11; dup 6; 9 late
+    t = seq * 5_000_000
+    gaps = np.zeros(1, dtype=GAP_DTYPE)
+    gaps["seq_first"], gaps["count"] = 3, 2
+    r = jitter(t, seq, 200.0, gaps=gaps)
+    assert r.dropped == 5  # 0..13 is 14 seqs, 9 distinct recorded
+    assert r.duplicates == 1
+    assert r.out_of_order == 1
+    assert r.seq_gaps == 3  # file order: 2->5, 7->12, 9->13
+    assert r.unexplained_seq_gaps == 2 and r.unexplained_seq_gap_samples == 4 + 3
+
+
+def test_leading_loss_counts_as_dropped():
+    seq = np.arange(10, 20)
+    r = jitter(seq * 1000, seq, None)
+    assert r.dropped == 10 and r.rate_error_ppm is None
+    assert jitter(seq * 1000, seq, None, first_seq=None).dropped == 0
+
+
+def test_measured_rate_edge_cases():
+    assert measured_rate(np.array([5]), np.array([0])) is None
+    assert measured_rate(np.array([5, 5]), np.array([3, 3])) is None
+    assert jitter(np.array([], dtype=np.int64)).interval_s.n == 0
