@@ -2,7 +2,8 @@
 #
 #   make          build the daemon, the simulator and the host tool (.venv/bin/imulog)
 #   make test     C unit tests (ASan/UBSan + valgrind), ruff, Python tests, end-to-end tests
-#   make demo     record 60 s of simulated 200 Hz data, then info, jitter and allan (+ plot)
+#   make demo     record 30 virtual minutes of simulated 800 Hz data (imusim --virtual-time),
+#                 then info, jitter and allan (+ plot)
 #   make clean
 #
 # Python: a virtual environment in .venv with host/ installed in editable mode (extras dev, plot,
@@ -13,8 +14,8 @@ VENV   := .venv
 FW     := firmware/build
 OUT    := out
 
-DEMO_RATE     ?= 200
-DEMO_DURATION ?= 60
+DEMO_RATE     ?= 800
+DEMO_DURATION ?= 1800
 
 .PHONY: all firmware venv test demo clean
 all: firmware venv
@@ -38,8 +39,8 @@ test: all
 demo: all
 	@mkdir -p $(OUT)
 	@rm -f $(OUT)/demo.imlog $(OUT)/demo-allan.png
-	@echo "== recording $(DEMO_DURATION) s at $(DEMO_RATE) Hz on the simulated chips"
-	$(FW)/imusim -- $(FW)/imulogd --rate $(DEMO_RATE) --duration $(DEMO_DURATION) --out $(OUT)/demo.imlog
+	@echo "== recording $(DEMO_DURATION) virtual s at $(DEMO_RATE) Hz on the simulated chips"
+	$(FW)/imusim --virtual-time -- $(FW)/imulogd --rate $(DEMO_RATE) --duration $(DEMO_DURATION) --out $(OUT)/demo.imlog
 	@echo "== imulog info"
 	$(VENV)/bin/imulog info $(OUT)/demo.imlog
 	@echo "== imulog jitter"

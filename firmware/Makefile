@@ -1,6 +1,6 @@
 # imulogd firmware build.
 #
-#   make            build/imulogd, build/libimusim.so, build/imusim
+#   make            build/imulogd, build/libimusim.so, build/imusim, build/tools/* (test clients)
 #   make check      C unit tests (cmocka) under AddressSanitizer + UBSan, then under valgrind
 #   make asan       build/asan/imulogd (sanitizers; run under imusim with
 #                   ASAN_OPTIONS=verify_asan_link_order=0 because libimusim.so is preloaded first)
@@ -30,6 +30,7 @@ DAEMON_SRC := $(wildcard src/*.c)
 LIB_SRC    := $(filter-out src/main.c,$(DAEMON_SRC))
 SIM_SRC    := $(filter-out sim/imusim.c,$(wildcard sim/*.c))
 TEST_SRC   := $(wildcard tests/test_*.c)
+CLIENT_SRC := tools/gpio_watch.c
 HDRS       := $(wildcard src/*.h sim/*.h)
 
 DAEMON_OBJ := $(DAEMON_SRC:%.c=$(B)/%.o)
@@ -39,15 +40,26 @@ ASAN_OBJ   := $(DAEMON_SRC:%.c=$(A)/%.o)
 ASAN_LIB   := $(LIB_SRC:%.c=$(A)/%.o)
 TESTS      := $(TEST_SRC:tests/%.c=$(B)/tests/%)
 ASAN_TESTS := $(TEST_SRC:tests/%.c=$(A)/tests/%)
+CLIENTS    := $(CLIENT_SRC:tools/%.c=$(B)/tools/%)
+
+TOOLS      := $(B)/imusim_gen
 
 .PHONY: all asan check clean
-all: $(B)/imulogd $(B)/libimusim.so $(B)/imusim
+all: $(B)/imulogd $(B)/libimusim.so $(B)/imusim $(TOOLS) $(CLIENTS)
 
 $(B)/imulogd: $(DAEMON_OBJ)
 	$(CC) $(CFLAGS) $(LDFLAGS) -o $@ $^ $(GPIOD_LIBS) -lm
 
 $(B)/libimusim.so: $(SIM_OBJ)
 	$(CC) $(CFLAGS) $(LDFLAGS) -shared -o $@ $^ -ldl -lm -lpthread
+
+# Tools (tools/*.c -> build/NAME): small host programs built from the simulator sources they
+# name in TOOL_SRCS_NAME (plain objects, no interposition).  TOOLS is defined above `all`.
+TOOL_SRCS_imusim_gen := sim/signal.c sim/noise.c sim/scenario.c
+
+$(B)/imusim_gen: tools/imusim_gen.c $(TOOL_SRCS_imusim_gen) $(HDRS)
+	@mkdir -p $(dir $@)
+	$(CC) $(CPPFLAGS) -iquote sim $(CFLAGS) -o $@ $< $(TOOL_SRCS_imusim_gen) -lm
 
 $(B)/imusim: $(B)/sim/imusim.o $(B)/pic/sim/scenario.o
 	$(CC) $(CFLAGS) $(LDFLAGS) -o $@ $^ -lm
@@ -58,15 +70,21 @@ $(B)/%.o: %.c $(HDRS)
 
 $(B)/pic/%.o: %.c $(HDRS)
 	@mkdir -p $(dir $@)
-	$(CC) $(CPPFLAGS) -Isim $(CFLAGS) -fPIC -fvisibility=hidden -c -o $@ $<
+	$(CC) $(CPPFLAGS) -iquote sim $(CFLAGS) -fPIC -fvisibility=hidden -c -o $@ $<
 
 $(B)/sim/imusim.o: sim/imusim.c $(HDRS)
 	@mkdir -p $(dir $@)
-	$(CC) $(CPPFLAGS) -Isim $(CFLAGS) -c -o $@ $<
+	$(CC) $(CPPFLAGS) -iquote sim $(CFLAGS) -c -o $@ $<
 
 $(B)/tests/%: tests/%.c $(LIB_OBJ) $(HDRS)
 	@mkdir -p $(dir $@)
-	$(CC) $(CPPFLAGS) -Isim $(GPIOD_CFLAGS) $(CFLAGS) -o $@ $< $(LIB_OBJ) $(CMOCKA_LIBS) $(GPIOD_LIBS) -lm
+	$(CC) $(CPPFLAGS) -iquote sim $(GPIOD_CFLAGS) $(CFLAGS) -o $@ $< $(LIB_OBJ) $(CMOCKA_LIBS) $(GPIOD_LIBS) -lm
+
+# Test clients (CLIENT_SRC -> build/tools/NAME, linked with libgpiod): programs the Python
+# tests run under imusim.
+$(B)/tools/%: tools/%.c
+	@mkdir -p $(dir $@)
+	$(CC) $(CPPFLAGS) $(GPIOD_CFLAGS) $(CFLAGS) -o $@ $< $(GPIOD_LIBS)
 
 asan: $(A)/imulogd $(ASAN_TESTS)
 
@@ -79,7 +97,7 @@ $(A)/%.o: %.c $(HDRS)
 
 $(A)/tests/%: tests/%.c $(ASAN_LIB) $(HDRS)
 	@mkdir -p $(dir $@)
-	$(CC) $(CPPFLAGS) -Isim $(GPIOD_CFLAGS) $(CFLAGS) $(SANFLAGS) -o $@ $< $(ASAN_LIB) $(CMOCKA_LIBS) $(GPIOD_LIBS) -lm
+	$(CC) $(CPPFLAGS) -iquote sim $(GPIOD_CFLAGS) $(CFLAGS) $(SANFLAGS) -o $@ $< $(ASAN_LIB) $(CMOCKA_LIBS) $(GPIOD_LIBS) -lm
 
 # Unit tests: every test binary under sanitizers, then the plain build under valgrind.
 check: asan $(TESTS)

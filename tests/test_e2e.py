@@ -13,7 +13,7 @@ import time
 from pathlib import Path
 
 import pytest
-from conftest import IMULOGD, IMUSIM, imulog, imulog_json
+from simrun import IMULOGD, IMUSIM, imulog, imulog_json
 
 RATE = 200.0
 DURATION = 3.0

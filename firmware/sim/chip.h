@@ -8,7 +8,15 @@
  *
  * Error rule: ack/read/write return 0 on success or a negative errno: -EREMOTEIO when the chip
  * does not acknowledge (reset window, data byte not ACKed).  A model never returns -ENXIO; that
- * is for addresses with no chip, decided by the bus.
+ * is for addresses with no chip, decided by the bus.  The other ops cannot fail.
+ *
+ * INT pins.  A model computes the electrical level of its INT1/INT2 pins (after IPOL; an
+ * open-drain output that is not driven reads 1 through the board's pull-up, so with a pull-up
+ * PP_OD never changes the level).  Both chips' sources used here are level sources: a pin,
+ * once asserted, stays asserted until bus traffic clears the source.  Whenever a pin's level
+ * changes the model calls c->int_cb (if set) with the true instant of the change: the instant
+ * of the sample that raised the source, or the `now` of the transaction that cleared it.  The
+ * calls come in time order per pin, because models only move forward in time.
  */
 #ifndef IMUSIM_CHIP_H
 #define IMUSIM_CHIP_H
@@ -17,6 +25,8 @@
 #include <stdbool.h>
 #include <stddef.h>
 #include <stdint.h>
+
+#include "sampleclock.h"
 
 struct chip;
 
@@ -34,32 +44,53 @@ struct chip_ops {
 	 * at the start of the transfer, so one burst sees one sample.  Leaves c->ptr after the
 	 * last byte read. */
 	int (*read)(struct chip *c, uint8_t reg, uint8_t *buf, size_t n, int64_t now);
+	/* Fault hooks: WHO_AM_I reads `value` (-1 = the configured one again); stuck = output
+	 * registers and FIFO repeat the last produced sample while new samples still set DR. */
+	void (*set_who_am_i)(struct chip *c, int value);
+	void (*set_stuck)(struct chip *c, bool stuck);
+	/* Electrical level 0/1 of INT`pin` (1 or 2) at `now` (advances the model to now). */
+	int (*int_level)(struct chip *c, unsigned pin, int64_t now);
+	/* Earliest instant > now at which the pin may change without bus traffic, INT64_MAX if
+	 * none (advances the model to now). */
+	int64_t (*next_int_change)(struct chip *c, unsigned pin, int64_t now);
 };
+
+/* Pin-change notification: level is the new electrical level, t its true instant (ns);
+ * pin 0 (level -1) = only the schedule changed, see chip_int_resched(). */
+typedef void (*chip_int_fn)(void *ctx, struct chip *c, unsigned pin, int level, int64_t t);
 
 struct chip {
 	const struct chip_ops *ops;
 	uint8_t addr;  /* 7-bit bus address */
 	uint8_t ptr;   /* register address pointer */
 	unsigned id;   /* RNG stream id: 0 gyro, 1 accel */
+	int int_pin[2];        /* current electrical level of INT1, INT2 */
+	chip_int_fn int_cb;    /* set by gpio_sim.c; NULL = nobody listens */
+	void *int_ctx;
 };
 
-/* Sample timing of one active run: sample k has true instant t_valid + k*period_ns. */
-struct sample_clock {
-	int64_t t_valid;  /* instant of sample 0 (end of the start-up time) */
-	double period_ns; /* true period = nominal / (1 + ppm*1e-6) */
-};
-
-/* Number of samples produced by `now` (0 before t_valid). */
-static inline uint64_t sample_clock_count(const struct sample_clock *sc, int64_t now)
+/* Record the level of INT`pin` computed by the model at instant t; notifies on a change. */
+static inline void chip_int_set(struct chip *c, unsigned pin, int level, int64_t t)
 {
-	if (now < sc->t_valid)
-		return 0;
-	return (uint64_t)floor((double)(now - sc->t_valid) / sc->period_ns) + 1;
+	if (c->int_pin[pin - 1] == level)
+		return;
+	c->int_pin[pin - 1] = level;
+	if (c->int_cb)
+		c->int_cb(c->int_ctx, c, pin, level, t);
 }
 
-static inline double sample_period_ns(double odr_hz, double ppm)
+/* After a register write: the instants at which the pins may change next may have moved
+ * (a source enabled, a run started); listeners re-ask next_int_change (pin 0, level -1). */
+static inline void chip_int_resched(struct chip *c, int64_t t)
 {
-	return 1e9 / (odr_hz * (1.0 + ppm * 1e-6));
+	if (c->int_cb)
+		c->int_cb(c->int_ctx, c, 0, -1, t);
+}
+
+/* Electrical level of an INT output: IPOL = 1 active-high, 0 active-low (reset default). */
+static inline int chip_int_electrical(bool asserted, bool ipol)
+{
+	return asserted == ipol ? 1 : 0;
 }
 
 #endif

@@ -1,15 +1,20 @@
 /*
  * fxas_model.c - FXAS21002C register model (sensors.md §1; docs/simulator.md).
  *
- * Modes: standby (READY=0, ACTIVE=0), ready (READY=1), active (ACTIVE=1).  Configuration
- * registers accept writes in standby and ready only; in active they are ignored, and a write
- * to CTRL_REG1 keeps its DR and ST fields (only RST, ACTIVE and READY act).  Data is valid
- * FXAS_*_TO_ACTIVE_NS after ACTIVE is set; sample k then has instant t_valid + k*T_true.
+ * Modes: standby (READY=0, ACTIVE=0), ready (READY=1), active (ACTIVE=1).  CTRL_REG0 accepts
+ * writes in standby and ready (the Linux driver writes it in ready); the other configuration
+ * registers in standby only; in active a write to CTRL_REG1 keeps its DR and ST fields (only
+ * RST, ACTIVE and READY act) and every other write is ignored.  Data is valid
+ * FXAS_*_TO_ACTIVE_NS after ACTIVE is set; sample k then has its sample-clock instant.
  *
  * Flag clearing rule: a sample's arrival sets XDR, YDR, ZDR and ZYXDR; an axis whose DR bit
- * was still set (or any axis, when more than one sample arrived since the last look) gets
- * its OW bit and ZYXOW.  Reading OUT_x_MSB clears xDR and xOW; ZYXDR and ZYXOW are the OR of
- * the remaining per-axis bits, so they clear once all three MSBs have been read.
+ * was still set gets its OW bit and ZYXOW.  Reading OUT_x_MSB clears xDR and xOW; ZYXDR and
+ * ZYXOW are the OR of the remaining per-axis bits, so they clear once all three MSBs are read.
+ *
+ * Samples are produced lazily, one by one from the last one produced up to `now` (at most
+ * 2 x FIFO depth of them are looked at; past that every flag is saturated and only the last
+ * FIFO-depth samples can still matter), so each INT source change has the instant of the
+ * sample that caused it.
  */
 #include "fxas_model.h"
 
@@ -17,6 +22,7 @@
 #include <string.h>
 
 #include "noise.h"
+#include "truth.h"
 
 static const double fxas_odr_table[8] = { 800, 400, 200, 100, 50, 25, 12.5, 12.5 };
 
@@ -47,16 +53,42 @@ static unsigned fxas_fmode(const struct fxas *f)
 	return f->reg[FXAS_REG_F_SETUP] >> 6;
 }
 
+static double fxas_temperature_c(const struct fxas *f, int64_t now)
+{
+	return sim_signal_temperature_c(&f->sig, now);
+}
+
+static void fxas_fifo_flush(struct fxas *f)
+{
+	f->fifo_head = f->fifo_cnt = 0;
+	f->f_ovf = f->f_event = false;
+}
+
 static void fxas_regs_reset(struct fxas *f)
 {
 	memset(f->reg, 0, sizeof(f->reg));
 	f->mode = FXAS_STANDBY;
 	f->dr_status = 0;
 	memset(f->out, 0, sizeof(f->out));
-	f->fifo_head = f->fifo_cnt = 0;
-	f->f_ovf = f->f_event = false;
-	f->fifo_pop_axis = 0;
+	fxas_fifo_flush(f);
 	f->ngen = 0;
+}
+
+/* Pin levels from the sources, routing and polarity (CTRL_REG2); see chip.h. */
+static void fxas_int_sync(struct fxas *f, int64_t t)
+{
+	uint8_t c2 = f->reg[FXAS_REG_CTRL_REG2];
+	bool a[2] = { false, false };
+
+	if ((c2 & FXAS_CTRL2_INT_EN_DRDY) && (f->dr_status & 0x08))
+		a[(c2 & FXAS_CTRL2_INT_CFG_DRDY) ? 0 : 1] = true;
+	if ((c2 & FXAS_CTRL2_INT_EN_FIFO) && f->f_event)
+		a[(c2 & FXAS_CTRL2_INT_CFG_FIFO) ? 0 : 1] = true;
+	bool ipol = c2 & FXAS_CTRL2_IPOL;
+	chip_int_set(&f->chip, 1, chip_int_electrical(a[0], ipol), t);
+	/* EXTCTRLEN = 1 makes INT2 an input: not driven, the pull-up holds it at 1 */
+	chip_int_set(&f->chip, 2, (f->reg[FXAS_REG_CTRL_REG3] & FXAS_CTRL3_EXTCTRLEN)
+			   ? 1 : chip_int_electrical(a[1], ipol), t);
 }
 
 void sim_fxas_init(struct fxas *f, const struct scn_chip *cfg, uint64_t seed, int64_t now)
@@ -65,49 +97,79 @@ void sim_fxas_init(struct fxas *f, const struct scn_chip *cfg, uint64_t seed, in
 	f->chip.ops = &sim_fxas_ops;
 	f->chip.addr = cfg->address;
 	f->chip.id = 0;
+	f->chip.int_pin[0] = f->chip.int_pin[1] = 1; /* active-low, not asserted */
 	f->cfg = *cfg;
 	f->seed = seed;
+	f->who_override = -1;
 	fxas_regs_reset(f);
 	f->bootend = true;
-	(void)now;
+	(void)sim_signal_init(&f->sig, cfg, seed, 0); /* cfg was validated by the parser */
+	sim_signal_set_origin(&f->sig, now);
 }
 
-void sim_fxas_sample_true(const struct fxas *f, uint64_t k, double v[3])
+void sim_fxas_sample_true(struct fxas *f, uint64_t k, double v[3])
 {
-	double rt = sqrt(sim_fxas_odr_hz(f));
-	for (unsigned a = 0; a < 3; a++) {
-		double sigma = f->cfg.white_noise[a] * rt;
-		v[a] = f->cfg.bias[a] + sigma * sim_noise_gauss(f->seed, 0, a, f->run, k);
-	}
+	sim_signal_value(&f->sig, f->run, k, sim_fxas_odr_hz(f), 1.0, v);
 }
 
-static void fxas_make_sample(const struct fxas *f, uint64_t k, int16_t out[3])
+/* What the chip adds on top of the signal: the self-test deflection (CTRL_REG1.ST). */
+static void fxas_add_deflection(const struct fxas *f, double v[3])
+{
+	if (f->reg[FXAS_REG_CTRL_REG1] & FXAS_CTRL1_ST)
+		for (unsigned a = 0; a < 3; a++)
+			v[a] += FXAS_ST_DPS;
+}
+
+static void fxas_make_sample(struct fxas *f, uint64_t k, int16_t out[3])
 {
 	double v[3];
 	double lsb = sim_fxas_lsb_dps(f);
 
 	sim_fxas_sample_true(f, k, v);
+	fxas_add_deflection(f, v);
 	for (unsigned a = 0; a < 3; a++)
 		out[a] = (int16_t)sim_noise_quantise(v[a], lsb, -32768, 32767);
 }
 
+static bool fxas_wmkf(const struct fxas *f)
+{
+	unsigned wmrk = f->reg[FXAS_REG_F_SETUP] & 0x3F;
+	return wmrk && f->fifo_cnt >= wmrk;
+}
+
 static void fxas_fifo_push(struct fxas *f, const int16_t s[3], uint64_t k)
 {
-	unsigned mode = fxas_fmode(f);
-
 	if (f->fifo_cnt == FXAS_FIFO_DEPTH) {
 		f->f_ovf = true;
-		if (mode == 2) /* stop mode: discard new samples */
-			return;
+		if (fxas_fmode(f) == 2) /* stop mode: discard new samples */
+			goto event;
 		f->fifo_head = (f->fifo_head + 1) % FXAS_FIFO_DEPTH;
 		f->fifo_cnt--;
 	}
 	memcpy(f->fifo[(f->fifo_head + f->fifo_cnt) % FXAS_FIFO_DEPTH], s, 3 * sizeof(int16_t));
 	f->fifo_cnt++;
-	unsigned wmrk = f->reg[FXAS_REG_F_SETUP] & 0x3F;
-	if (!f->f_event && ((wmrk && f->fifo_cnt >= wmrk) || f->f_ovf)) {
+event:
+	/* F_EVENT = F_WMKF OR F_OVF, latched at the sample that makes it true */
+	if (!f->f_event && (fxas_wmkf(f) || f->f_ovf)) {
 		f->f_event = true;
 		f->f_event_sample = k;
+	}
+}
+
+/* Arrival of sample k: flags, and the FIFO (whose entry repeats the last sample if stuck). */
+static void fxas_arrive(struct fxas *f, uint64_t k, bool fifo)
+{
+	uint8_t dr = f->dr_status;
+	dr |= (uint8_t)((dr & 0x07) << 4) | 0x07;
+	f->dr_status = (uint8_t)((dr & 0x77) | 0x08 | ((dr & 0x70) ? 0x80 : 0));
+	if (fifo) {
+		int16_t s[3];
+		if (f->stuck)
+			memcpy(s, f->out, sizeof(s));
+		else
+			fxas_make_sample(f, k, s);
+		fxas_fifo_push(f, s, k);
+		memcpy(f->out, s, sizeof(s));
 	}
 }
 
@@ -124,23 +186,16 @@ static void fxas_advance(struct chip *c, int64_t now)
 	uint64_t n = sample_clock_count(&f->sc, now);
 	if (n <= f->ngen)
 		return;
-	uint64_t fresh = n - f->ngen;
-	if (fxas_fmode(f)) {
-		uint64_t first = fresh > FXAS_FIFO_DEPTH ? n - FXAS_FIFO_DEPTH : f->ngen;
-		if (fresh > FXAS_FIFO_DEPTH && f->fifo_cnt)
-			f->f_ovf = true;
-		for (uint64_t k = first; k < n; k++) {
-			int16_t s[3];
-			fxas_make_sample(f, k, s);
-			fxas_fifo_push(f, s, k);
-		}
+	bool fifo = fxas_fmode(f) != 0;
+	uint64_t k0 = f->ngen;
+	for (uint64_t k = k0; k < n; k++) {
+		if (k - k0 == FXAS_FIFO_DEPTH + 2 && n - k > FXAS_FIFO_DEPTH)
+			k = n - FXAS_FIFO_DEPTH; /* flags saturated; only the last 32 can matter */
+		fxas_arrive(f, k, fifo);
+		fxas_int_sync(f, sample_clock_instant(&f->sc, k));
 	}
-	fxas_make_sample(f, n - 1, f->out);
-	uint8_t dr = f->dr_status;
-	uint8_t ow = (uint8_t)(fresh > 1 ? 0x07 : (dr & 0x07));
-	dr |= (uint8_t)(ow << 4) | 0x07;
-	dr = (uint8_t)((dr & 0x77) | 0x08 | ((dr & 0x70) ? 0x80 : 0));
-	f->dr_status = dr;
+	if (!fifo && !f->stuck)
+		fxas_make_sample(f, n - 1, f->out);
 	f->ngen = n;
 }
 
@@ -157,11 +212,10 @@ static void fxas_clear_axis(struct fxas *f, unsigned axis)
 
 static uint8_t fxas_f_status(const struct fxas *f)
 {
-	unsigned wmrk = f->reg[FXAS_REG_F_SETUP] & 0x3F;
 	uint8_t v = (uint8_t)f->fifo_cnt;
 	if (f->f_ovf)
 		v |= 0x80;
-	if (wmrk && f->fifo_cnt >= wmrk)
+	if (fxas_wmkf(f))
 		v |= 0x40;
 	return v;
 }
@@ -203,7 +257,14 @@ static int fxas_read(struct chip *c, uint8_t reg, uint8_t *buf, size_t n, int64_
 		uint8_t v = 0;
 		switch (a) {
 		case FXAS_REG_STATUS:
-			v = fifo ? fxas_f_status(f) : f->dr_status;
+			if (!fifo) {
+				v = f->dr_status;
+				break;
+			}
+			__attribute__((fallthrough)); /* with the FIFO on, 0x00 is F_STATUS */
+		case FXAS_REG_F_STATUS:
+			v = fxas_f_status(f);
+			f->f_event = false; /* reading F_STATUS clears the FIFO interrupt source */
 			break;
 		case 0x01: case 0x02: case 0x03: case 0x04: case 0x05: case 0x06: {
 			unsigned axis = (unsigned)(a - 1) / 2;
@@ -215,6 +276,7 @@ static int fxas_read(struct chip *c, uint8_t reg, uint8_t *buf, size_t n, int64_
 				/* Z LSB read: this FIFO sample is consumed, the next one shows */
 				f->fifo_head = (f->fifo_head + 1) % FXAS_FIFO_DEPTH;
 				f->fifo_cnt--;
+				f->f_ovf = false;
 				if (f->fifo_cnt)
 					memcpy(latch, f->fifo[f->fifo_head], sizeof(latch));
 			}
@@ -222,12 +284,6 @@ static int fxas_read(struct chip *c, uint8_t reg, uint8_t *buf, size_t n, int64_
 		}
 		case FXAS_REG_DR_STATUS:
 			v = f->dr_status;
-			break;
-		case FXAS_REG_F_STATUS:
-			v = fxas_f_status(f);
-			/* reading F_STATUS clears F_OVF and the FIFO event (docs/simulator.md) */
-			f->f_ovf = false;
-			f->f_event = false;
 			break;
 		case FXAS_REG_F_EVENT:
 			v = fxas_f_event(f);
@@ -239,10 +295,10 @@ static int fxas_read(struct chip *c, uint8_t reg, uint8_t *buf, size_t n, int64_
 			f->bootend = false;
 			break;
 		case FXAS_REG_WHO_AM_I:
-			v = f->cfg.who_am_i;
+			v = f->who_override >= 0 ? (uint8_t)f->who_override : f->cfg.who_am_i;
 			break;
 		case FXAS_REG_TEMP: {
-			double t = nearbyint(f->cfg.temperature_c);
+			double t = nearbyint(fxas_temperature_c(f, now));
 			v = (uint8_t)(int8_t)(t < -128 ? -128 : t > 127 ? 127 : t);
 			break;
 		}
@@ -250,7 +306,7 @@ static int fxas_read(struct chip *c, uint8_t reg, uint8_t *buf, size_t n, int64_
 			v = (uint8_t)(f->reg[a] | (f->booting ? FXAS_CTRL1_RST : 0));
 			break;
 		case FXAS_REG_RT_SRC:
-			v = 0;
+			v = 0; /* rate-threshold function not modelled */
 			break;
 		case FXAS_REG_F_SETUP: case FXAS_REG_CTRL_REG0: case FXAS_REG_RT_CFG:
 		case FXAS_REG_RT_THS: case FXAS_REG_RT_COUNT: case FXAS_REG_CTRL_REG2:
@@ -265,6 +321,7 @@ static int fxas_read(struct chip *c, uint8_t reg, uint8_t *buf, size_t n, int64_
 		a = fxas_next(f, a);
 	}
 	c->ptr = a;
+	fxas_int_sync(f, now);
 	return 0;
 }
 
@@ -273,17 +330,26 @@ static void fxas_start_run(struct fxas *f, int64_t now, enum fxas_mode from)
 	f->run++;
 	f->ngen = 0;
 	f->dr_status = 0;
-	f->fifo_head = f->fifo_cnt = 0;
-	f->f_ovf = f->f_event = false;
-	f->sc.t_valid = now + (from == FXAS_READY ? FXAS_READY_TO_ACTIVE_NS
-						  : FXAS_STANDBY_TO_ACTIVE_NS);
-	f->sc.period_ns = sample_period_ns(sim_fxas_odr_hz(f), f->cfg.odr_error_ppm);
+	fxas_fifo_flush(f);
+	sample_clock_start(&f->sc,
+			   now + (from == FXAS_READY ? FXAS_READY_TO_ACTIVE_NS
+						     : FXAS_STANDBY_TO_ACTIVE_NS),
+			   sim_fxas_odr_hz(f), &f->cfg);
+	sim_signal_set_clock(&f->sig, f->run, &f->sc);
+	sim_truth_run_begin(f->chip.id, &f->sc);
+}
+
+static void fxas_end_run(struct fxas *f, int64_t now)
+{
+	sim_truth_run_end(f->chip.id, now);
 }
 
 /* Returns 1 when the byte started a soft reset (the rest of the message is lost). */
 static int fxas_write_ctrl1(struct fxas *f, uint8_t v, int64_t now)
 {
 	if (v & FXAS_CTRL1_RST) {
+		if (f->mode == FXAS_ACTIVE)
+			fxas_end_run(f, now);
 		fxas_regs_reset(f);
 		f->booting = true;
 		f->bootend = false;
@@ -300,6 +366,8 @@ static int fxas_write_ctrl1(struct fxas *f, uint8_t v, int64_t now)
 			    : (v & FXAS_CTRL1_READY) ? FXAS_READY : FXAS_STANDBY;
 	if (nm == FXAS_ACTIVE && old != FXAS_ACTIVE)
 		fxas_start_run(f, now, old);
+	else if (nm != FXAS_ACTIVE && old == FXAS_ACTIVE)
+		fxas_end_run(f, now);
 	f->mode = nm;
 	return 0;
 }
@@ -308,27 +376,43 @@ static int fxas_write(struct chip *c, uint8_t reg, const uint8_t *buf, size_t n,
 {
 	struct fxas *f = to_fxas(c);
 	uint8_t a = reg;
+	int rc = 0;
 
 	fxas_advance(c, now);
 	for (size_t i = 0; i < n; i++) {
 		uint8_t v = buf[i];
-		bool cfg_ok = f->mode != FXAS_ACTIVE && !f->booting;
+		bool standby = f->mode == FXAS_STANDBY && !f->booting;
 		switch (a) {
 		case FXAS_REG_CTRL_REG1:
 			if (f->booting)
 				break;
 			if (fxas_write_ctrl1(f, v, now)) {
 				c->ptr = FXAS_REG_CTRL_REG1;
-				return f->cfg.reset_write_acked ? 0 : -EREMOTEIO;
+				rc = f->cfg.reset_write_acked ? 0 : -EREMOTEIO;
+				goto out;
 			}
 			break;
-		case FXAS_REG_F_SETUP: case FXAS_REG_CTRL_REG0: case FXAS_REG_RT_CFG:
+		case FXAS_REG_CTRL_REG0: /* standby or ready, as the Linux driver writes it */
+			if (f->mode != FXAS_ACTIVE && !f->booting)
+				f->reg[a] = v;
+			break;
+		case FXAS_REG_F_SETUP:
+			if (standby) {
+				f->reg[a] = v;
+				if (!(v >> 6))
+					fxas_fifo_flush(f); /* F_MODE = 00 empties the FIFO */
+			}
+			break;
+		case FXAS_REG_RT_CFG:
+			if (standby)
+				f->reg[a] = v & 0x0F;
+			break;
 		case FXAS_REG_RT_THS: case FXAS_REG_RT_COUNT: case FXAS_REG_CTRL_REG2:
-			if (cfg_ok)
+			if (standby)
 				f->reg[a] = v;
 			break;
 		case FXAS_REG_CTRL_REG3:
-			if (cfg_ok)
+			if (standby)
 				f->reg[a] = v & 0x0D;
 			break;
 		default:
@@ -337,7 +421,10 @@ static int fxas_write(struct chip *c, uint8_t reg, const uint8_t *buf, size_t n,
 		a = fxas_next(f, a);
 	}
 	c->ptr = a;
-	return 0;
+out:
+	fxas_int_sync(f, now);
+	chip_int_resched(c, now);
+	return rc;
 }
 
 static void fxas_reset_op(struct chip *c, int64_t now)
@@ -345,9 +432,68 @@ static void fxas_reset_op(struct chip *c, int64_t now)
 	struct fxas *f = to_fxas(c);
 	struct scn_chip cfg = f->cfg;
 	uint64_t seed = f->seed, run = f->run;
+	int who = f->who_override;
+	bool stuck = f->stuck;
+	struct chip keep = f->chip;
+	int64_t origin = f->sig.t_origin; /* the scene's time zero survives a power cycle */
 
+	if (f->mode == FXAS_ACTIVE)
+		fxas_end_run(f, now);
 	sim_fxas_init(f, &cfg, seed, now);
+	sim_signal_set_origin(&f->sig, origin);
 	f->run = run;
+	f->who_override = who;
+	f->stuck = stuck;
+	f->chip.int_pin[0] = keep.int_pin[0];
+	f->chip.int_pin[1] = keep.int_pin[1];
+	f->chip.int_cb = keep.int_cb;
+	f->chip.int_ctx = keep.int_ctx;
+	fxas_int_sync(f, now); /* pins back to idle (active-low, not asserted) */
+	chip_int_resched(c, now);
+}
+
+static void fxas_set_who_am_i(struct chip *c, int value)
+{
+	to_fxas(c)->who_override = value < 0 ? -1 : (value & 0xFF);
+}
+
+static void fxas_set_stuck(struct chip *c, bool stuck)
+{
+	to_fxas(c)->stuck = stuck;
+}
+
+static int fxas_int_level(struct chip *c, unsigned pin, int64_t now)
+{
+	fxas_advance(c, now);
+	return c->int_pin[pin == 2 ? 1 : 0];
+}
+
+static int64_t fxas_next_int_change(struct chip *c, unsigned pin, int64_t now)
+{
+	struct fxas *f = to_fxas(c);
+	uint8_t c2 = f->reg[FXAS_REG_CTRL_REG2];
+
+	fxas_advance(c, now);
+	if (f->mode != FXAS_ACTIVE || (pin == 2 && (f->reg[FXAS_REG_CTRL_REG3] &
+						    FXAS_CTRL3_EXTCTRLEN)))
+		return INT64_MAX;
+	bool to1 = pin != 2;
+	bool drdy = (c2 & FXAS_CTRL2_INT_EN_DRDY) && !!(c2 & FXAS_CTRL2_INT_CFG_DRDY) == to1;
+	bool fifo = (c2 & FXAS_CTRL2_INT_EN_FIFO) && !!(c2 & FXAS_CTRL2_INT_CFG_FIFO) == to1 &&
+		    fxas_fmode(f);
+	if ((drdy && (f->dr_status & 0x08)) || (fifo && f->f_event))
+		return INT64_MAX; /* asserted: only bus traffic releases it */
+	if (!drdy && !fifo)
+		return INT64_MAX;
+	uint64_t k = f->ngen; /* the next sample */
+	if (!drdy) {          /* FIFO only: the sample that raises F_EVENT */
+		unsigned wmrk = f->reg[FXAS_REG_F_SETUP] & 0x3F;
+		uint64_t to_ovf = FXAS_FIFO_DEPTH - f->fifo_cnt;
+		uint64_t to_wm = wmrk > f->fifo_cnt ? wmrk - f->fifo_cnt - 1 : 0;
+		if (!f->f_ovf && !fxas_wmkf(f))
+			k += wmrk && to_wm < to_ovf ? to_wm : to_ovf;
+	}
+	return sample_clock_instant(&f->sc, k);
 }
 
 const struct chip_ops sim_fxas_ops = {
@@ -357,4 +503,8 @@ const struct chip_ops sim_fxas_ops = {
 	.ack = fxas_ack,
 	.write = fxas_write,
 	.read = fxas_read,
+	.set_who_am_i = fxas_set_who_am_i,
+	.set_stuck = fxas_set_stuck,
+	.int_level = fxas_int_level,
+	.next_int_change = fxas_next_int_change,
 };

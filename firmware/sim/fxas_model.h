@@ -6,6 +6,7 @@
 
 #include "chip.h"
 #include "scenario.h"
+#include "signal.h"
 
 #define FXAS_REG_STATUS       0x00
 #define FXAS_REG_OUT_X_MSB    0x01
@@ -32,12 +33,23 @@
 #define FXAS_CTRL1_DR_MASK    0x1C
 #define FXAS_CTRL1_ACTIVE     0x02
 #define FXAS_CTRL1_READY      0x01
+#define FXAS_CTRL2_INT_CFG_FIFO 0x80 /* 1 = INT1, 0 = INT2 */
+#define FXAS_CTRL2_INT_EN_FIFO  0x40
+#define FXAS_CTRL2_INT_CFG_DRDY 0x08
+#define FXAS_CTRL2_INT_EN_DRDY  0x04
+#define FXAS_CTRL2_IPOL         0x02 /* 1 = active-high */
+#define FXAS_CTRL2_PP_OD        0x01 /* 1 = open-drain */
 #define FXAS_CTRL3_WRAPTOONE  0x08
+#define FXAS_CTRL3_EXTCTRLEN  0x04
 #define FXAS_CTRL3_FS_DOUBLE  0x01
 #define FXAS_INT_BOOTEND      0x08
 #define FXAS_INT_SRC_FIFO     0x04
 #define FXAS_INT_SRC_DRDY     0x01
 #define FXAS_FIFO_DEPTH       32
+
+/* Self-test deflection, deg/s on every axis: +8191 LSB at +-250 dps (7.8125 mdps/LSB) as a
+ * user reports (sensors.md §1.13); a rate-equivalent force, so the same in deg/s at any range. */
+#define FXAS_ST_DPS           (8191 * 0.0078125)
 
 /* Start-up time to valid data (datasheet 60 ms from standby; Linux uses 7 ms from ready). */
 #define FXAS_STANDBY_TO_ACTIVE_NS 60000000ll
@@ -56,16 +68,19 @@ struct fxas {
 	bool bootend;              /* INT_SRC_FLAG.BOOTEND, cleared by reading INT_SRC_FLAG */
 	uint64_t run;              /* active-run counter (RNG stream) */
 	struct sample_clock sc;
+	struct sim_signal sig;     /* the true signal (signal.h) */
 	uint64_t ngen;             /* samples generated in this run */
 	uint8_t dr_status;
 	int16_t out[3];            /* output registers (latest sample) */
 	/* FIFO (F_MODE != 0) */
 	int16_t fifo[FXAS_FIFO_DEPTH][3];
 	unsigned fifo_head, fifo_cnt;
-	bool f_ovf;
-	bool f_event;
+	bool f_ovf;                /* a sample arrived while full; cleared when one is read out */
+	bool f_event;              /* F_EVENT = INT source SRC_FIFO; cleared by reading F_STATUS */
 	uint64_t f_event_sample;   /* sample index at which F_EVENT was set (for FE_TIME) */
-	unsigned fifo_pop_axis;    /* bytes of the current FIFO sample already read (0..5) */
+	/* fault hooks (survive resets: they model the fault, not the chip) */
+	int who_override;          /* -1 = cfg.who_am_i */
+	bool stuck;
 };
 
 extern const struct chip_ops sim_fxas_ops;
@@ -76,6 +91,6 @@ void sim_fxas_init(struct fxas *f, const struct scn_chip *cfg, uint64_t seed, in
 double sim_fxas_odr_hz(const struct fxas *f);
 double sim_fxas_lsb_dps(const struct fxas *f);
 /* The true (unquantised) value of sample k of the current run, deg/s. */
-void sim_fxas_sample_true(const struct fxas *f, uint64_t k, double v[3]);
+void sim_fxas_sample_true(struct fxas *f, uint64_t k, double v[3]);
 
 #endif

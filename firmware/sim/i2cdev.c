@@ -19,6 +19,7 @@
 void sim_i2c_bus_init(struct i2cdev_bus *bus)
 {
 	memset(bus, 0, sizeof(*bus));
+	bus->timeout_ns = 1000000000ll;
 }
 
 int sim_i2c_bus_add(struct i2cdev_bus *bus, struct chip *c)
@@ -72,10 +73,12 @@ static int do_msg(struct i2cdev_bus *bus, uint16_t addr, bool ten, bool rd, uint
 	struct chip *c = NULL;
 	int rc = address(bus, addr, ten, &c, now);
 
+	bus->last_bits += 10; /* (repeated) START + address byte + ACK bit */
 	if (rc) {
 		trace(bus, now, addr, rd ? 'R' : 'W', 0, NULL, 0, rc);
 		return rc;
 	}
+	bus->last_bits += 9 * (uint64_t)len;
 	if (rd) {
 		uint8_t reg = c->ptr;
 		rc = c->ops->read(c, reg, buf, len, now);
@@ -86,6 +89,29 @@ static int do_msg(struct i2cdev_bus *bus, uint16_t addr, bool ten, bool rd, uint
 		rc = c->ops->write(c, buf[0], buf + 1, len - 1, now);
 		trace(bus, now, addr, 'W', buf[0], buf + 1, len - 1, rc);
 	}
+	return rc;
+}
+
+/* Start of a transfer to addr: reset the occupancy, ask the fault hook.  0 or -errno. */
+static int begin_transfer(struct i2cdev_bus *bus, uint16_t addr, bool rd, int64_t now)
+{
+	bus->last_bits = 0;
+	bus->last_extra_ns = 0;
+	if (!bus->fault)
+		return 0;
+	int rc = bus->fault(bus->fault_ctx, find_chip(bus, addr), now, &bus->last_extra_ns);
+	if (rc) {
+		bus->last_bits = 11; /* START, address byte + (missing) ACK, STOP */
+		trace(bus, now, addr, rd ? 'R' : 'W', 0, NULL, 0, rc);
+	}
+	return rc;
+}
+
+/* End of a transfer that reached the wire: the STOP condition. */
+static long end_transfer(struct i2cdev_bus *bus, long rc)
+{
+	if (bus->last_bits)
+		bus->last_bits++;
 	return rc;
 }
 
@@ -107,15 +133,21 @@ static long do_rdwr(struct i2cdev_bus *bus, const struct i2c_rdwr_ioctl_data *d,
 				I2C_M_NO_RD_ACK | I2C_M_STOP))
 			return -EOPNOTSUPP; /* no protocol mangling */
 	}
+	int rc = begin_transfer(bus, d->msgs[0].addr, d->msgs[0].flags & I2C_M_RD, now);
+	if (rc)
+		return rc;
 	for (unsigned i = 0; i < d->nmsgs; i++) {
 		struct i2c_msg *m = &d->msgs[i];
-		int rc = do_msg(bus, m->addr, m->flags & I2C_M_TEN, m->flags & I2C_M_RD, m->buf,
-				m->len, now);
+		rc = do_msg(bus, m->addr, m->flags & I2C_M_TEN, m->flags & I2C_M_RD, m->buf, m->len,
+			    now);
 		if (rc)
-			return rc;
+			return end_transfer(bus, rc);
 	}
-	return (long)d->nmsgs;
+	return end_transfer(bus, (long)d->nmsgs);
 }
+
+static long smbus_xfer(struct i2cdev_bus *bus, struct i2cdev_file *f,
+		       const struct i2c_smbus_ioctl_data *d, bool rd, int64_t now);
 
 /* SMBus commands as i2c-core emulates them with I2C transfers. */
 static long do_smbus(struct i2cdev_bus *bus, struct i2cdev_file *f,
@@ -134,6 +166,23 @@ static long do_smbus(struct i2cdev_bus *bus, struct i2cdev_file *f,
 	bool rd = d->read_write == I2C_SMBUS_READ;
 	if (d->size != I2C_SMBUS_QUICK && !(d->size == I2C_SMBUS_BYTE && !rd) && !d->data)
 		return -EINVAL;
+	if (d->size == I2C_SMBUS_BLOCK_PROC_CALL || (d->size == I2C_SMBUS_BLOCK_DATA && rd))
+		return -EOPNOTSUPP; /* needs I2C_M_RECV_LEN, not offered */
+	if ((d->size == I2C_SMBUS_BLOCK_DATA ||
+	     (d->size == I2C_SMBUS_I2C_BLOCK_DATA) ||
+	     (d->size == I2C_SMBUS_I2C_BLOCK_BROKEN && !rd)) &&
+	    (d->data->block[0] == 0 || d->data->block[0] > I2C_SMBUS_BLOCK_MAX))
+		return -EINVAL; /* checked before anything goes on the wire */
+	int rc = begin_transfer(bus, f->addr, rd, now);
+	if (rc)
+		return rc;
+	return end_transfer(bus, smbus_xfer(bus, f, d, rd, now));
+}
+
+/* The messages of an SMBus command (arguments checked by do_smbus). */
+static long smbus_xfer(struct i2cdev_bus *bus, struct i2cdev_file *f,
+		       const struct i2c_smbus_ioctl_data *d, bool rd, int64_t now)
+{
 	union i2c_smbus_data *data = d->data;
 	uint8_t cmd = d->command;
 	uint8_t b[I2C_SMBUS_BLOCK_MAX + 2];
@@ -208,6 +257,8 @@ static long do_smbus(struct i2cdev_bus *bus, struct i2cdev_file *f,
 long sim_i2c_ioctl(struct i2cdev_bus *bus, struct i2cdev_file *f, unsigned long req,
 		  unsigned long arg, int64_t now)
 {
+	bus->last_bits = 0;
+	bus->last_extra_ns = 0;
 	switch (req) {
 	case I2C_SLAVE:
 	case I2C_SLAVE_FORCE:
@@ -238,6 +289,7 @@ long sim_i2c_ioctl(struct i2cdev_bus *bus, struct i2cdev_file *f, unsigned long 
 	case I2C_TIMEOUT:
 		if (arg > INT_MAX)
 			return -EINVAL;
+		bus->timeout_ns = (int64_t)arg * 10000000ll; /* units of 10 ms */
 		return 0;
 	default:
 		return -ENOTTY;
@@ -249,8 +301,11 @@ ssize_t sim_i2c_read(struct i2cdev_bus *bus, struct i2cdev_file *f, void *buf, s
 {
 	if (n > I2CDEV_MAX_MSG_LEN)
 		n = I2CDEV_MAX_MSG_LEN;
-	int rc = do_msg(bus, f->addr, f->tenbit, true, buf, n, now);
-	return rc ? rc : (ssize_t)n;
+	int rc = begin_transfer(bus, f->addr, true, now);
+	if (rc)
+		return rc;
+	rc = do_msg(bus, f->addr, f->tenbit, true, buf, n, now);
+	return end_transfer(bus, rc ? rc : (ssize_t)n);
 }
 
 ssize_t sim_i2c_write(struct i2cdev_bus *bus, struct i2cdev_file *f, const void *buf, size_t n,
@@ -261,6 +316,9 @@ ssize_t sim_i2c_write(struct i2cdev_bus *bus, struct i2cdev_file *f, const void 
 	if (n > I2CDEV_MAX_MSG_LEN)
 		n = I2CDEV_MAX_MSG_LEN;
 	memcpy(tmp, buf, n);
-	int rc = do_msg(bus, f->addr, f->tenbit, false, tmp, n, now);
-	return rc ? rc : (ssize_t)n;
+	int rc = begin_transfer(bus, f->addr, false, now);
+	if (rc)
+		return rc;
+	rc = do_msg(bus, f->addr, f->tenbit, false, tmp, n, now);
+	return end_transfer(bus, rc ? rc : (ssize_t)n);
 }

@@ -5,6 +5,14 @@
  * Error rule: every call returns a non-negative result or a negative errno, exactly the value
  * the kernel ioctl/read/write would put in errno.  Absent address: -ENXIO.  A chip that does
  * not ACK (reset window): -EREMOTEIO, as the Raspberry Pi's i2c-bcm2835 reports a NACK.
+ * Scripted faults (faults.c, through the `fault` hook) add -EREMOTEIO, -ETIMEDOUT, -EIO and
+ * -ENXIO (unplugged chip).
+ *
+ * Bus occupancy.  Every call leaves in bus->last_bits the SCL clocks the transfer took on the
+ * wire: per message 1 (START or repeated START) + 9 (address byte + ACK) + 9 per data byte,
+ * plus 1 for the STOP; a message whose address is not ACKed costs 1 + 9 and ends the
+ * transfer.  bus->last_extra_ns is the extra time the fault hook added (slow transfers,
+ * timeouts).  Calls that fail before reaching the wire (EINVAL ...) cost 0.
  */
 #ifndef IMUSIM_I2CDEV_H
 #define IMUSIM_I2CDEV_H
@@ -27,11 +35,22 @@
 typedef void (*i2cdev_trace_fn)(void *ctx, int64_t now, uint8_t addr, char op, uint8_t reg,
 				const uint8_t *data, size_t len, int result);
 
+/* Called once at the start of every transfer (ioctl I2C_RDWR/I2C_SMBUS, read, write) with
+ * the chip at the first message's address (NULL if none) and the transfer's start time.
+ * Returns 0, or the negative errno with which the transfer fails before any message reaches
+ * a chip; *extra_ns: time the transfer takes beyond its bits. */
+typedef int (*i2cdev_fault_fn)(void *ctx, struct chip *c, int64_t now, int64_t *extra_ns);
+
 struct i2cdev_bus {
 	struct chip *chips[I2CDEV_MAX_CHIPS];
 	unsigned nchips;
 	i2cdev_trace_fn trace;
 	void *trace_ctx;
+	i2cdev_fault_fn fault;  /* NULL: no faults */
+	void *fault_ctx;
+	int64_t timeout_ns;     /* adapter timeout: I2C_TIMEOUT (10 ms units); default 1 s (HZ) */
+	uint64_t last_bits;     /* SCL clocks of the last call (see above) */
+	int64_t last_extra_ns;  /* extra time of the last call (fault hook) */
 };
 
 /* Per-open-file state (the kernel's i2c_client of the fd). */

@@ -1,7 +1,8 @@
 /*
  * imusim.c - wrapper: run a command with the simulated IMU chips preloaded.
  *
- *   imusim [--scenario FILE] [--seed N] [--bus N] [--help] -- COMMAND ARGS...
+ *   imusim [--scenario FILE] [--seed N] [--bus N] [--virtual-time] [--truth PATH] [--help]
+ *          -- COMMAND ARGS...
  *
  * Validates the scenario with the library's own parser, finds libimusim.so next to this
  * executable, sets LD_PRELOAD/IMUSIM_* and runs COMMAND as a child (fork+exec+wait), forwarding
@@ -12,6 +13,7 @@
 #include <getopt.h>
 #include <limits.h>
 #include <signal.h>
+#include <stdbool.h>
 #include <stdarg.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -25,12 +27,15 @@ static volatile sig_atomic_t child_pid;
 
 static void usage(FILE *out)
 {
-	fputs("usage: imusim [--scenario FILE] [--seed N] [--bus N] [--help] -- COMMAND [ARGS...]\n"
+	fputs("usage: imusim [--scenario FILE] [--seed N] [--bus N] [--virtual-time] [--truth PATH]\n"
+	      "              [--help] -- COMMAND [ARGS...]\n"
 	      "Run COMMAND with simulated FXAS21002C/MMA8451Q chips on /dev/i2c-N "
 	      "(see docs/simulator.md).\n"
 	      "  --scenario FILE  scene description (key = value; [gyro] and [accel] sections)\n"
 	      "  --seed N         noise seed (overrides the scenario's seed)\n"
 	      "  --bus N          i2c bus number to simulate (overrides the scenario; default 1)\n"
+	      "  --virtual-time   run COMMAND on a virtual clock, as fast as it can go\n"
+	      "  --truth PATH     write what the simulator really did (JSON, PATH.<chip>.instants)\n"
 	      "  --help           this text\n",
 	      out);
 }
@@ -69,10 +74,13 @@ int main(int argc, char **argv)
 		{ "scenario", required_argument, NULL, 's' },
 		{ "seed", required_argument, NULL, 'S' },
 		{ "bus", required_argument, NULL, 'b' },
+		{ "virtual-time", no_argument, NULL, 'V' },
+		{ "truth", required_argument, NULL, 'T' },
 		{ "help", no_argument, NULL, 'h' },
 		{ NULL, 0, NULL, 0 },
 	};
-	const char *scenario = NULL, *seed = NULL, *busarg = NULL;
+	const char *scenario = NULL, *seed = NULL, *busarg = NULL, *truth = NULL;
+	bool virtual_time = false;
 	struct scenario scn;
 	char err[SCN_ERR_MAX];
 	int c;
@@ -83,6 +91,8 @@ int main(int argc, char **argv)
 		case 's': scenario = optarg; break;
 		case 'S': seed = optarg; break;
 		case 'b': busarg = optarg; break;
+		case 'V': virtual_time = true; break;
+		case 'T': truth = optarg; break;
 		case 'h': usage(stdout); return 0;
 		case ':': return die_usage("option %s needs an argument", argv[optind - 1]);
 		default: return die_usage("unknown option %s", argv[optind - 1]);
@@ -143,6 +153,22 @@ int main(int argc, char **argv)
 	if (seed && setenv_or_die("IMUSIM_SEED", seed))
 		return 2;
 	if (busarg && setenv_or_die("IMUSIM_BUS", busarg))
+		return 2;
+	if (truth) {
+		/* absolute, because COMMAND may change directory; the library writes it at exit */
+		char cwd[PATH_MAX], abs[2 * PATH_MAX + 2];
+		if (truth[0] != '/' && !getcwd(cwd, sizeof(cwd))) {
+			fprintf(stderr, "imusim: getcwd: %s\n", strerror(errno));
+			return 2;
+		}
+		snprintf(abs, sizeof(abs), "%s%s%s", truth[0] == '/' ? "" : cwd,
+			 truth[0] == '/' ? "" : "/", truth);
+		if (setenv_or_die("IMUSIM_TRUTH", abs))
+			return 2;
+	} else {
+		unsetenv("IMUSIM_TRUTH");
+	}
+	if (virtual_time ? setenv_or_die("IMUSIM_VIRTUAL_TIME", "1") : unsetenv("IMUSIM_VIRTUAL_TIME"))
 		return 2;
 	/* ASan insists on being first in the link order; libimusim.so is preloaded first. */
 	const char *asan = getenv("ASAN_OPTIONS");

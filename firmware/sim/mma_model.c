@@ -2,10 +2,12 @@
  * mma_model.c - MMA8451Q register model (sensors.md §2; docs/simulator.md).
  *
  * Modes: standby and active (SYSMOD wake; auto-sleep is not modelled).  Every register other
- * than CTRL_REG1 ignores writes while active; CTRL_REG1 then only takes its ACTIVE bit.  A
- * write of CTRL_REG2.RST acts in any mode: registers return to reset values and the chip does
- * not ACK its address for reset_time_ms (-EREMOTEIO), after which RST reads 0.  Data is valid
- * 2/ODR + 1 ms after ACTIVE is set.  Flag clearing rule as for the FXAS (fxas_model.c).
+ * than CTRL_REG1 and F_SETUP ignores writes while active; CTRL_REG1 then only takes its ACTIVE
+ * bit, F_SETUP only a change to or from F_MODE = 00 (the datasheet's "disable first" rule,
+ * unverified).  A write of CTRL_REG2.RST acts in any mode: registers return to reset values
+ * and the chip does not ACK its address for reset_time_ms (-EREMOTEIO), after which RST reads
+ * 0.  Data is valid 2/ODR + 1 ms after ACTIVE is set.  Flag clearing and lazy sample
+ * production as for the FXAS (fxas_model.c).
  */
 #include "mma_model.h"
 
@@ -13,6 +15,7 @@
 #include <string.h>
 
 #include "noise.h"
+#include "truth.h"
 
 static const double mma_odr_table[8] = { 800, 400, 200, 100, 50, 12.5, 6.25, 1.5625 };
 
@@ -63,6 +66,12 @@ static unsigned mma_fmode(const struct mma *m)
 	return m->reg[MMA_REG_F_SETUP] >> 6;
 }
 
+static void mma_fifo_flush(struct mma *m)
+{
+	m->fifo_head = m->fifo_cnt = 0;
+	m->f_ovf = m->src_fifo = false;
+}
+
 static void mma_regs_reset(struct mma *m)
 {
 	memset(m->reg, 0, sizeof(m->reg));
@@ -73,8 +82,22 @@ static void mma_regs_reset(struct mma *m)
 	m->status = 0;
 	memset(m->out, 0, sizeof(m->out));
 	m->ngen = 0;
-	m->fifo_head = m->fifo_cnt = 0;
-	m->f_ovf = false;
+	mma_fifo_flush(m);
+}
+
+/* Pin levels from the sources, enables (CTRL_REG4), routing (CTRL_REG5) and IPOL. */
+static void mma_int_sync(struct mma *m, int64_t t)
+{
+	uint8_t en = m->reg[MMA_REG_CTRL_REG4], route = m->reg[MMA_REG_CTRL_REG5];
+	bool a[2] = { false, false };
+
+	if ((en & MMA_INT_DRDY) && (m->status & 0x08))
+		a[(route & MMA_INT_DRDY) ? 0 : 1] = true;
+	if ((en & MMA_INT_FIFO) && m->src_fifo)
+		a[(route & MMA_INT_FIFO) ? 0 : 1] = true;
+	bool ipol = m->reg[MMA_REG_CTRL_REG3] & MMA_CTRL3_IPOL;
+	chip_int_set(&m->chip, 1, chip_int_electrical(a[0], ipol), t);
+	chip_int_set(&m->chip, 2, chip_int_electrical(a[1], ipol), t);
 }
 
 void sim_mma_init(struct mma *m, const struct scn_chip *cfg, uint64_t seed, int64_t now)
@@ -83,46 +106,84 @@ void sim_mma_init(struct mma *m, const struct scn_chip *cfg, uint64_t seed, int6
 	m->chip.ops = &sim_mma_ops;
 	m->chip.addr = cfg->address;
 	m->chip.id = 1;
+	m->chip.int_pin[0] = m->chip.int_pin[1] = 1; /* active-low, not asserted */
 	m->cfg = *cfg;
 	m->seed = seed;
 	m->nack_end = now;
+	m->who_override = -1;
 	mma_regs_reset(m);
+	(void)sim_signal_init(&m->sig, cfg, seed, 1); /* cfg was validated by the parser */
+	sim_signal_set_origin(&m->sig, now);
 }
 
-void sim_mma_sample_true(const struct mma *m, uint64_t k, double v[3])
+void sim_mma_sample_true(struct mma *m, uint64_t k, double v[3])
 {
-	double rt = sqrt(sim_mma_odr_hz(m)) * sim_mma_noise_factor(m);
-	for (unsigned a = 0; a < 3; a++) {
-		double sigma = m->cfg.white_noise[a] * rt;
-		double off = (double)(int8_t)m->reg[MMA_REG_OFF_X + a] * 0.002; /* 2 mg/LSB */
-		v[a] = m->cfg.gravity[a] + m->cfg.bias[a] + off +
-		       sigma * sim_noise_gauss(m->seed, 1, a, m->run, k);
-	}
+	/* gravity is part of the signal; the mode factor scales the white noise only */
+	sim_signal_value(&m->sig, m->run, k, sim_mma_odr_hz(m), sim_mma_noise_factor(m), v);
 }
 
-static void mma_make_sample(const struct mma *m, uint64_t k, int16_t out[3])
+/* What the chip adds on top of the signal: OFF_X/Y/Z (2 mg/LSB, unverified) and the
+ * self-test deflection (CTRL_REG2.ST). */
+static void mma_add_deflection(const struct mma *m, double v[3])
+{
+	static const double st[3] = { MMA_ST_X_G, MMA_ST_Y_G, MMA_ST_Z_G };
+	bool on = m->reg[MMA_REG_CTRL_REG2] & MMA_CTRL2_ST;
+
+	for (unsigned a = 0; a < 3; a++)
+		v[a] += (double)(int8_t)m->reg[MMA_REG_OFF_X + a] * 0.002 + (on ? st[a] : 0.0);
+}
+
+static void mma_make_sample(struct mma *m, uint64_t k, int16_t out[3])
 {
 	double v[3];
 	double lsb = sim_mma_lsb_g(m);
 
 	sim_mma_sample_true(m, k, v);
+	mma_add_deflection(m, v);
 	for (unsigned a = 0; a < 3; a++) {
 		int32_t q = sim_noise_quantise(v[a], lsb, -8192, 8191);
 		out[a] = (int16_t)(uint16_t)((uint32_t)q << 2);
 	}
 }
 
+static bool mma_wmrk(const struct mma *m)
+{
+	unsigned wmrk = m->reg[MMA_REG_F_SETUP] & 0x3F;
+	return wmrk && m->fifo_cnt >= wmrk;
+}
+
 static void mma_fifo_push(struct mma *m, const int16_t s[3])
 {
 	if (m->fifo_cnt == MMA_FIFO_DEPTH) {
 		m->f_ovf = true;
-		if (mma_fmode(m) != 1) /* stop (and trigger, not modelled): keep the old ones */
-			return;
+		if (mma_fmode(m) == 2) /* stop: keep the old ones */
+			goto event;
+		/* circular, and trigger mode without a trigger (no trigger source is modelled) */
 		m->fifo_head = (m->fifo_head + 1) % MMA_FIFO_DEPTH;
 		m->fifo_cnt--;
 	}
 	memcpy(m->fifo[(m->fifo_head + m->fifo_cnt) % MMA_FIFO_DEPTH], s, 3 * sizeof(int16_t));
 	m->fifo_cnt++;
+event:
+	/* SRC_FIFO is raised by a sample arriving while F_OVF or F_WMRK_FLAG holds */
+	if (m->f_ovf || mma_wmrk(m))
+		m->src_fifo = true;
+}
+
+static void mma_arrive(struct mma *m, uint64_t k, bool fifo)
+{
+	uint8_t st = m->status;
+	st |= (uint8_t)((st & 0x07) << 4) | 0x07;
+	m->status = (uint8_t)((st & 0x77) | 0x08 | ((st & 0x70) ? 0x80 : 0));
+	if (fifo) {
+		int16_t s[3];
+		if (m->stuck)
+			memcpy(s, m->out, sizeof(s));
+		else
+			mma_make_sample(m, k, s);
+		mma_fifo_push(m, s);
+		memcpy(m->out, s, sizeof(s));
+	}
 }
 
 static void mma_advance(struct chip *c, int64_t now)
@@ -134,23 +195,16 @@ static void mma_advance(struct chip *c, int64_t now)
 	uint64_t n = sample_clock_count(&m->sc, now);
 	if (n <= m->ngen)
 		return;
-	uint64_t fresh = n - m->ngen;
-	if (mma_fmode(m)) {
-		uint64_t first = fresh > MMA_FIFO_DEPTH ? n - MMA_FIFO_DEPTH : m->ngen;
-		if (fresh > MMA_FIFO_DEPTH && m->fifo_cnt)
-			m->f_ovf = true;
-		for (uint64_t k = first; k < n; k++) {
-			int16_t s[3];
-			mma_make_sample(m, k, s);
-			mma_fifo_push(m, s);
-		}
+	bool fifo = mma_fmode(m) != 0;
+	uint64_t k0 = m->ngen;
+	for (uint64_t k = k0; k < n; k++) {
+		if (k - k0 == MMA_FIFO_DEPTH + 2 && n - k > MMA_FIFO_DEPTH)
+			k = n - MMA_FIFO_DEPTH; /* flags saturated; only the last 32 can matter */
+		mma_arrive(m, k, fifo);
+		mma_int_sync(m, sample_clock_instant(&m->sc, k));
 	}
-	mma_make_sample(m, n - 1, m->out);
-	uint8_t st = m->status;
-	uint8_t ow = (uint8_t)(fresh > 1 ? 0x07 : (st & 0x07));
-	st |= (uint8_t)(ow << 4) | 0x07;
-	st = (uint8_t)((st & 0x77) | 0x08 | ((st & 0x70) ? 0x80 : 0));
-	m->status = st;
+	if (!fifo && !m->stuck)
+		mma_make_sample(m, n - 1, m->out);
 	m->ngen = n;
 }
 
@@ -167,11 +221,10 @@ static void mma_clear_axis(struct mma *m, unsigned axis)
 
 static uint8_t mma_f_status(const struct mma *m)
 {
-	unsigned wmrk = m->reg[MMA_REG_F_SETUP] & 0x3F;
 	uint8_t v = (uint8_t)m->fifo_cnt;
 	if (m->f_ovf)
 		v |= 0x80;
-	if (wmrk && m->fifo_cnt >= wmrk)
+	if (mma_wmrk(m))
 		v |= 0x40;
 	return v;
 }
@@ -201,17 +254,24 @@ static uint8_t mma_next(const struct mma *m, uint8_t a)
 	return (uint8_t)(a + 1);
 }
 
-static bool mma_reg_writable(uint8_t a)
+/* Writable bits of each register (0 = read-only or reserved). */
+static uint8_t mma_write_mask(uint8_t a)
 {
 	switch (a) {
-	case MMA_REG_F_SETUP: case MMA_REG_TRIG_CFG: case MMA_REG_XYZ_DATA_CFG:
-	case MMA_REG_HP_FILTER: case 0x11: case 0x12: case 0x13: case 0x14: case 0x15:
+	case MMA_REG_F_SETUP: return 0xFF;
+	case MMA_REG_TRIG_CFG: return 0x3C;
+	case MMA_REG_XYZ_DATA_CFG: return 0x13;
+	case MMA_REG_HP_FILTER: return 0x33;
+	case 0x11: case 0x12: case 0x13: case 0x14: case 0x15:
 	case 0x17: case 0x18: case 0x1D: case 0x1F: case 0x20: case 0x21:
 	case 0x23: case 0x24: case 0x25: case 0x26: case 0x27: case 0x28: case 0x29:
-	case 0x2A: case 0x2B: case 0x2C: case 0x2D: case 0x2E: case 0x2F: case 0x30: case 0x31:
-		return true;
-	default:
-		return false;
+		return 0xFF; /* embedded-function configuration: stored, not acted on */
+	case MMA_REG_CTRL_REG1: return 0xFF;
+	case MMA_REG_CTRL_REG2: return 0x9F; /* RST acts, never stored */
+	case MMA_REG_CTRL_REG3: return 0xFB;
+	case MMA_REG_CTRL_REG4: case MMA_REG_CTRL_REG5: return 0xFD;
+	case 0x2F: case 0x30: case 0x31: return 0xFF;
+	default: return 0;
 	}
 }
 
@@ -230,7 +290,7 @@ static int mma_read(struct chip *c, uint8_t reg, uint8_t *buf, size_t n, int64_t
 		if (a == MMA_REG_STATUS) {
 			v = fifo ? mma_f_status(m) : m->status;
 			if (fifo)
-				m->f_ovf = false; /* reading F_STATUS clears F_OVF */
+				m->src_fifo = false; /* reading F_STATUS clears SRC_FIFO */
 		} else if (a >= 0x01 && a <= 0x06) {
 			unsigned axis = (unsigned)(a - 1) / 2;
 			uint16_t w = (uint16_t)latch[axis];
@@ -242,19 +302,18 @@ static int mma_read(struct chip *c, uint8_t reg, uint8_t *buf, size_t n, int64_t
 			if (fifo && last && m->fifo_cnt) {
 				m->fifo_head = (m->fifo_head + 1) % MMA_FIFO_DEPTH;
 				m->fifo_cnt--;
+				m->f_ovf = false;
 				if (m->fifo_cnt)
 					memcpy(latch, m->fifo[m->fifo_head], sizeof(latch));
 			}
 		} else if (a == MMA_REG_SYSMOD) {
-			v = m->active ? 0x01 : 0x00;
+			v = m->active ? 0x01 : 0x00; /* wake / standby; FGERR, FGT not modelled */
 		} else if (a == MMA_REG_INT_SOURCE) {
-			v = (uint8_t)(((m->status & 0x08) ? 0x01 : 0) |
-				      ((fifo && (m->f_ovf || ((m->reg[MMA_REG_F_SETUP] & 0x3F) &&
-							     m->fifo_cnt >= (m->reg[MMA_REG_F_SETUP] & 0x3Fu))))
-					       ? 0x40 : 0));
+			v = (uint8_t)(((m->status & 0x08) ? MMA_INT_DRDY : 0) |
+				      (m->src_fifo ? MMA_INT_FIFO : 0));
 		} else if (a == MMA_REG_WHO_AM_I) {
-			v = m->cfg.who_am_i;
-		} else if (a < MMA_NREGS && mma_reg_writable(a)) {
+			v = m->who_override >= 0 ? (uint8_t)m->who_override : m->cfg.who_am_i;
+		} else if (a < MMA_NREGS && mma_write_mask(a)) {
 			v = m->reg[a];
 		} else {
 			v = 0; /* reserved, or a source register of an unmodelled function */
@@ -263,7 +322,35 @@ static int mma_read(struct chip *c, uint8_t reg, uint8_t *buf, size_t n, int64_t
 		a = mma_next(m, a);
 	}
 	c->ptr = a;
+	mma_int_sync(m, now);
 	return 0;
+}
+
+static void mma_end_run(struct mma *m, int64_t now)
+{
+	sim_truth_run_end(m->chip.id, now);
+}
+
+static void mma_write_ctrl1(struct mma *m, uint8_t v, int64_t now)
+{
+	bool was = m->active;
+	if (was)
+		v = (uint8_t)((m->reg[MMA_REG_CTRL_REG1] & ~MMA_CTRL1_ACTIVE) |
+			      (v & MMA_CTRL1_ACTIVE));
+	m->reg[MMA_REG_CTRL_REG1] = v;
+	m->active = v & MMA_CTRL1_ACTIVE;
+	if (m->active && !was) {
+		double odr = sim_mma_odr_hz(m);
+		m->run++;
+		m->ngen = 0;
+		m->status = 0;
+		mma_fifo_flush(m); /* flushed on standby -> active */
+		sample_clock_start(&m->sc, now + (int64_t)(2e9 / odr) + 1000000, odr, &m->cfg);
+		sim_signal_set_clock(&m->sig, m->run, &m->sc);
+		sim_truth_run_begin(m->chip.id, &m->sc);
+	} else if (!m->active && was) {
+		mma_end_run(m, now);
+	}
 }
 
 static int mma_write(struct chip *c, uint8_t reg, const uint8_t *buf, size_t n, int64_t now)
@@ -275,37 +362,32 @@ static int mma_write(struct chip *c, uint8_t reg, const uint8_t *buf, size_t n, 
 	for (size_t i = 0; i < n; i++) {
 		uint8_t v = buf[i];
 		if (a == MMA_REG_CTRL_REG2 && (v & MMA_CTRL2_RST)) {
+			if (m->active)
+				mma_end_run(m, now);
 			mma_regs_reset(m);
 			m->nack_end = now + (int64_t)(m->cfg.reset_time_ms * 1e6);
 			c->ptr = 0;
+			mma_int_sync(m, now);
+			chip_int_resched(c, now);
 			return 0;
 		}
 		if (a == MMA_REG_CTRL_REG1) {
-			bool was = m->active;
-			if (was)
-				v = (uint8_t)((m->reg[a] & ~MMA_CTRL1_ACTIVE) | (v & MMA_CTRL1_ACTIVE));
-			m->reg[a] = v;
-			m->active = v & MMA_CTRL1_ACTIVE;
-			if (m->active && !was) {
-				double odr = sim_mma_odr_hz(m);
-				m->run++;
-				m->ngen = 0;
-				m->status = 0;
-				m->fifo_head = m->fifo_cnt = 0;
-				m->f_ovf = false;
-				m->sc.t_valid = now + (int64_t)(2e9 / odr) + 1000000;
-				m->sc.period_ns = sample_period_ns(odr, m->cfg.odr_error_ppm);
+			mma_write_ctrl1(m, v, now);
+		} else if (a == MMA_REG_F_SETUP) {
+			/* active: F_MODE may only go to 00 or come from 00 (unverified) */
+			if (!m->active || !(v >> 6) || !mma_fmode(m)) {
+				m->reg[a] = v;
+				if (!(v >> 6))
+					mma_fifo_flush(m); /* F_MODE = 00 resets F_OVF, F_CNT */
 			}
-		} else if (!m->active && mma_reg_writable(a)) {
-			if (a == MMA_REG_XYZ_DATA_CFG)
-				v &= 0x13;
-			else if (a == MMA_REG_CTRL_REG2)
-				v &= 0x9F & ~MMA_CTRL2_RST;
-			m->reg[a] = v;
+		} else if (!m->active && mma_write_mask(a)) {
+			m->reg[a] = v & mma_write_mask(a);
 		}
 		a = mma_next(m, a);
 	}
 	c->ptr = a;
+	mma_int_sync(m, now);
+	chip_int_resched(c, now);
 	return 0;
 }
 
@@ -314,9 +396,65 @@ static void mma_reset_op(struct chip *c, int64_t now)
 	struct mma *m = to_mma(c);
 	struct scn_chip cfg = m->cfg;
 	uint64_t seed = m->seed, run = m->run;
+	int who = m->who_override;
+	bool stuck = m->stuck;
+	struct chip keep = m->chip;
+	int64_t origin = m->sig.t_origin; /* the scene's time zero survives a power cycle */
 
+	if (m->active)
+		mma_end_run(m, now);
 	sim_mma_init(m, &cfg, seed, now);
+	sim_signal_set_origin(&m->sig, origin);
 	m->run = run;
+	m->who_override = who;
+	m->stuck = stuck;
+	m->chip.int_pin[0] = keep.int_pin[0];
+	m->chip.int_pin[1] = keep.int_pin[1];
+	m->chip.int_cb = keep.int_cb;
+	m->chip.int_ctx = keep.int_ctx;
+	mma_int_sync(m, now);
+	chip_int_resched(c, now);
+}
+
+static void mma_set_who_am_i(struct chip *c, int value)
+{
+	to_mma(c)->who_override = value < 0 ? -1 : (value & 0xFF);
+}
+
+static void mma_set_stuck(struct chip *c, bool stuck)
+{
+	to_mma(c)->stuck = stuck;
+}
+
+static int mma_int_level(struct chip *c, unsigned pin, int64_t now)
+{
+	mma_advance(c, now);
+	return c->int_pin[pin == 2 ? 1 : 0];
+}
+
+static int64_t mma_next_int_change(struct chip *c, unsigned pin, int64_t now)
+{
+	struct mma *m = to_mma(c);
+	uint8_t en = m->reg[MMA_REG_CTRL_REG4], route = m->reg[MMA_REG_CTRL_REG5];
+
+	mma_advance(c, now);
+	if (!m->active)
+		return INT64_MAX;
+	bool to1 = pin != 2;
+	bool drdy = (en & MMA_INT_DRDY) && !!(route & MMA_INT_DRDY) == to1;
+	bool fifo = (en & MMA_INT_FIFO) && !!(route & MMA_INT_FIFO) == to1 && mma_fmode(m);
+	if ((drdy && (m->status & 0x08)) || (fifo && m->src_fifo))
+		return INT64_MAX; /* asserted: only bus traffic releases it */
+	if (!drdy && !fifo)
+		return INT64_MAX;
+	uint64_t k = m->ngen;
+	if (!drdy && !m->f_ovf && !mma_wmrk(m)) {
+		unsigned wmrk = m->reg[MMA_REG_F_SETUP] & 0x3F;
+		uint64_t to_ovf = MMA_FIFO_DEPTH - m->fifo_cnt;
+		uint64_t to_wm = wmrk > m->fifo_cnt ? wmrk - m->fifo_cnt - 1 : 0;
+		k += wmrk && to_wm < to_ovf ? to_wm : to_ovf;
+	}
+	return sample_clock_instant(&m->sc, k);
 }
 
 const struct chip_ops sim_mma_ops = {
@@ -326,4 +464,8 @@ const struct chip_ops sim_mma_ops = {
 	.ack = mma_ack,
 	.write = mma_write,
 	.read = mma_read,
+	.set_who_am_i = mma_set_who_am_i,
+	.set_stuck = mma_set_stuck,
+	.int_level = mma_int_level,
+	.next_int_change = mma_next_int_change,
 };

@@ -6,6 +6,7 @@
 
 #include "chip.h"
 #include "scenario.h"
+#include "signal.h"
 
 #define MMA_REG_STATUS        0x00
 #define MMA_REG_OUT_X_MSB     0x01
@@ -40,7 +41,19 @@
 #define MMA_CTRL2_ST          0x80
 #define MMA_CTRL2_RST         0x40
 #define MMA_CTRL2_MODS_MASK   0x03
+#define MMA_CTRL3_IPOL        0x02 /* 1 = active-high */
+#define MMA_CTRL3_PP_OD       0x01 /* 1 = open-drain */
+#define MMA_INT_FIFO          0x40 /* CTRL_REG4 enable / CTRL_REG5 route (1 = INT1) / INT_SOURCE */
+#define MMA_INT_DRDY          0x01
 #define MMA_FIFO_DEPTH        32
+
+/* Self-test deflection, g: X +181 and Y +255 LSB at +-4 g (NXP support), Z +2031 LSB at +-4 g
+ * (the measured off/on pairs of sensors.md §2.13, which give ~0.99 g at every range; the
+ * "typical +1680" figure there is unverified).  A force, so constant in g: x2 LSB at +-2 g,
+ * x1/2 at +-8 g. */
+#define MMA_ST_X_G            (181.0 / 2048.0)
+#define MMA_ST_Y_G            (255.0 / 2048.0)
+#define MMA_ST_Z_G            (2031.0 / 2048.0)
 
 /* Noise density of normal (non-LNOISE) mode relative to LNOISE (126 vs 99 ug/sqrt(Hz),
  * sensors.md §2.15, unverified). */
@@ -55,12 +68,17 @@ struct mma {
 	int64_t nack_end;          /* address NACKed until this instant (soft reset) */
 	uint64_t run;
 	struct sample_clock sc;
+	struct sim_signal sig;     /* the true signal (signal.h) */
 	uint64_t ngen;
 	uint8_t status;
 	int16_t out[3];            /* left-justified 14-bit values as they appear in registers */
 	int16_t fifo[MMA_FIFO_DEPTH][3];
 	unsigned fifo_head, fifo_cnt;
-	bool f_ovf;
+	bool f_ovf;                /* a sample arrived while full; cleared when one is read out */
+	bool src_fifo;             /* INT_SOURCE.SRC_FIFO; cleared by reading F_STATUS */
+	/* fault hooks (survive resets: they model the fault, not the chip) */
+	int who_override;          /* -1 = cfg.who_am_i */
+	bool stuck;
 };
 
 extern const struct chip_ops sim_mma_ops;
@@ -71,6 +89,6 @@ double sim_mma_odr_hz(const struct mma *m);
 double sim_mma_lsb_g(const struct mma *m);
 /* Noise density multiplier for the current MODS/LNOISE/ODR (1.0 for high-res + LNOISE). */
 double sim_mma_noise_factor(const struct mma *m);
-void sim_mma_sample_true(const struct mma *m, uint64_t k, double v[3]);
+void sim_mma_sample_true(struct mma *m, uint64_t k, double v[3]);
 
 #endif

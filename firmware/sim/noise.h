@@ -15,6 +15,12 @@ uint64_t sim_noise_mix64(uint64_t x);
 /* Standard normal deviate (Box-Muller, cosine branch) for one sample/axis. */
 double sim_noise_gauss(uint64_t seed, unsigned chip, unsigned axis, uint64_t run, uint64_t index);
 
+/* The same deviate in two steps, for a caller that draws many indices of one stream:
+ * sim_noise_gauss(seed, chip, axis, run, i) == sim_noise_gauss_key(sim_noise_stream_key(seed,
+ * chip, axis, run), i).  axis is an 8-bit stream number (signal.c allocates them). */
+uint64_t sim_noise_stream_key(uint64_t seed, unsigned chip, unsigned axis, uint64_t run);
+double sim_noise_gauss_key(uint64_t key, uint64_t index);
+
 /* Round v/lsb to the nearest integer and saturate to [lo, hi]. */
 int32_t sim_noise_quantise(double v, double lsb, int32_t lo, int32_t hi);
 

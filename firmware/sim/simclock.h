@@ -3,7 +3,8 @@
  *
  * Every transaction reads the time through one function pointer.  Its default is the REAL
  * CLOCK_MONOTONIC, through the libc clock_gettime found with dlsym(RTLD_NEXT), so that the
- * interposition of clock_gettime planned for virtual time (issue #3) does not loop back.
+ * library's own interposed clock_gettime does not loop back.  In virtual time preload.c sets
+ * the source to the virtual monotonic clock (vtime.h) before any model is created.
  */
 #ifndef IMUSIM_SIMCLOCK_H
 #define IMUSIM_SIMCLOCK_H

@@ -14,11 +14,15 @@
 #include <string.h>
 
 #include "noise.c"
+#include "signal.c"
+#include "simclock.c"
+#include "truth.c"
 #include "scenario.c"
 #include "fxas_model.c"
 #include "mma_model.c"
 
 #define MS 1000000ll
+
 
 struct rig {
 	struct scenario scn;
@@ -153,8 +157,18 @@ static void test_standby_only_config(void **state)
 	assert_int_equal(rd1(a, MMA_REG_SYSMOD, 0), 0x01);
 	assert_int_equal(wr1(a, MMA_REG_XYZ_DATA_CFG, 0x02, MS), 0);
 	assert_int_equal(rd1(a, MMA_REG_XYZ_DATA_CFG, MS), 0x01);
+	/* F_SETUP while active: only from or to F_MODE = 00 (disable first) */
 	assert_int_equal(wr1(a, MMA_REG_F_SETUP, 0x40, MS), 0);
+	assert_int_equal(rd1(a, MMA_REG_F_SETUP, MS), 0x40);
+	assert_int_equal(wr1(a, MMA_REG_F_SETUP, 0x80, MS), 0);
+	assert_int_equal(rd1(a, MMA_REG_F_SETUP, MS), 0x40);
+	assert_int_equal(wr1(a, MMA_REG_F_SETUP, 0x00, MS), 0);
 	assert_int_equal(rd1(a, MMA_REG_F_SETUP, MS), 0x00);
+	/* OFF_X, CTRL_REG2..5 are standby-only too */
+	assert_int_equal(wr1(a, MMA_REG_OFF_X, 0x10, MS), 0);
+	assert_int_equal(wr1(a, MMA_REG_CTRL_REG4, 0x01, MS), 0);
+	assert_int_equal(rd1(a, MMA_REG_OFF_X, MS), 0x00);
+	assert_int_equal(rd1(a, MMA_REG_CTRL_REG4, MS), 0x00);
 	/* CTRL_REG1 while active: only ACTIVE acts (DR change ignored) */
 	assert_int_equal(wr1(a, MMA_REG_CTRL_REG1, 0x01, MS), 0);
 	assert_int_equal(rd1(a, MMA_REG_CTRL_REG1, MS), 0x19);
@@ -164,10 +178,20 @@ static void test_standby_only_config(void **state)
 	assert_int_equal(wr1(a, MMA_REG_XYZ_DATA_CFG, 0x02, MS), 0);
 	assert_int_equal(rd1(a, MMA_REG_XYZ_DATA_CFG, MS), 0x02);
 
-	/* FXAS: accepted in standby and ready, ignored in active */
+	/* FXAS: CTRL_REG0 accepted in standby and ready; the rest in standby only */
 	assert_int_equal(wr1(g, FXAS_REG_CTRL_REG1, 0x01, 0), 0); /* ready */
 	assert_int_equal(wr1(g, FXAS_REG_CTRL_REG0, 0x02, 0), 0);
 	assert_int_equal(rd1(g, FXAS_REG_CTRL_REG0, 0), 0x02);
+	assert_int_equal(wr1(g, FXAS_REG_CTRL_REG2, 0x0C, 0), 0);
+	assert_int_equal(wr1(g, FXAS_REG_F_SETUP, 0x40, 0), 0);
+	assert_int_equal(wr1(g, FXAS_REG_CTRL_REG3, 0x08, 0), 0);
+	assert_int_equal(rd1(g, FXAS_REG_CTRL_REG2, 0), 0x00);
+	assert_int_equal(rd1(g, FXAS_REG_F_SETUP, 0), 0x00);
+	assert_int_equal(rd1(g, FXAS_REG_CTRL_REG3, 0), 0x00);
+	assert_int_equal(wr1(g, FXAS_REG_CTRL_REG1, 0x00, 0), 0); /* standby */
+	assert_int_equal(wr1(g, FXAS_REG_RT_THS, 0x33, 0), 0);
+	assert_int_equal(rd1(g, FXAS_REG_RT_THS, 0), 0x33);
+	assert_int_equal(wr1(g, FXAS_REG_CTRL_REG1, 0x01, 0), 0); /* ready */
 	assert_int_equal(wr1(g, FXAS_REG_CTRL_REG1, 0x0E, 0), 0); /* 100 Hz active */
 	assert_int_equal(wr1(g, FXAS_REG_CTRL_REG0, 0x03, MS), 0);
 	assert_int_equal(wr1(g, FXAS_REG_CTRL_REG3, 0x08, MS), 0);

@@ -15,6 +15,9 @@
 #include <linux/i2c-dev.h>
 
 #include "noise.c"
+#include "signal.c"
+#include "simclock.c"
+#include "truth.c"
 #include "scenario.c"
 #include "fxas_model.c"
 #include "mma_model.c"
@@ -224,9 +227,9 @@ static void test_scenario_parse(void **state)
 	assert_int_equal(scenario_load(&s, p, err, sizeof(err)), -1);
 	snprintf(want, sizeof(want), "%s:3: unknown key 'frobnicate'", p);
 	assert_string_equal(err, want);
-	p = write_tmp("[accel]\ntemperature_c = 30\n");
+	p = write_tmp("[accel]\nreset_write_acked = yes\n");
 	assert_int_equal(scenario_load(&s, p, err, sizeof(err)), -1);
-	assert_non_null(strstr(err, ":2: key 'temperature_c' is not allowed"));
+	assert_non_null(strstr(err, ":2: key 'reset_write_acked' is not allowed"));
 	p = write_tmp("[gyro]\nbias = 1 x 3\n");
 	assert_int_equal(scenario_load(&s, p, err, sizeof(err)), -1);
 	assert_non_null(strstr(err, ":2: bias:"));
@@ -240,6 +243,105 @@ static void test_scenario_parse(void **state)
 	assert_int_equal(scenario_load(&s, "/nonexistent/x", err, sizeof(err)), -1);
 }
 
+/* ---- bus occupancy and the fault hook (faults.c plugs in here) ---- */
+
+static void test_bus_bits_per_transfer(void **state)
+{
+	struct rig *r = *state;
+	uint8_t b[7], w[2] = { 0x13, 0x00 };
+	struct i2c_msg m = { 0x21, 0, 2, w };
+
+	/* the daemon's frame read: [S addr+W reg][Sr addr+R 7 bytes] P = 1+9+9 + 1+9+63 + 1 */
+	assert_int_equal(reg_read(r, 0x21, 0x00, b, 7, 0), 2);
+	assert_int_equal(r->bus.last_bits, 93);
+	/* register write: S addr reg val P = 1 + 27 + 1 */
+	assert_int_equal(rdwr(r, &m, 1, 0), 1);
+	assert_int_equal(r->bus.last_bits, 29);
+	/* absent address: START, address byte without ACK, STOP */
+	assert_int_equal(reg_read(r, 0x22, 0x00, b, 7, 0), -ENXIO);
+	assert_int_equal(r->bus.last_bits, 11);
+	/* SMBus byte-data read: [S addr cmd][Sr addr byte] P */
+	union i2c_smbus_data d;
+	struct i2c_smbus_ioctl_data sd = { I2C_SMBUS_READ, 0x0C, I2C_SMBUS_BYTE_DATA, &d };
+	r->file.addr = 0x21;
+	assert_int_equal(sim_i2c_ioctl(&r->bus, &r->file, I2C_SMBUS, (unsigned long)&sd, 0), 0);
+	assert_int_equal(r->bus.last_bits, 39);
+	/* read(): one message */
+	assert_int_equal(sim_i2c_read(&r->bus, &r->file, b, 3, 0), 3);
+	assert_int_equal(r->bus.last_bits, 1 + 9 + 27 + 1);
+	/* rejected before the wire: costs nothing */
+	assert_int_equal(rdwr(r, &m, 0, 0), -EINVAL);
+	assert_int_equal(r->bus.last_bits, 0);
+}
+
+struct hook_log {
+	int calls;
+	struct chip *chip;
+	int64_t now;
+	int rc;
+	int64_t extra;
+};
+
+static int test_hook(void *ctx, struct chip *c, int64_t now, int64_t *extra_ns)
+{
+	struct hook_log *h = ctx;
+	h->calls++;
+	h->chip = c;
+	h->now = now;
+	*extra_ns = h->extra;
+	return h->rc;
+}
+
+static void test_fault_hook_fails_transfers_before_the_chip(void **state)
+{
+	struct rig *r = *state;
+	struct hook_log h = { .rc = -EREMOTEIO, .extra = 123 };
+	uint8_t b = 0, w[2] = { MMA_REG_CTRL_REG1, 0x01 };
+	struct i2c_msg m = { 0x1D, 0, 2, w };
+
+	r->bus.fault = test_hook;
+	r->bus.fault_ctx = &h;
+	assert_int_equal(rdwr(r, &m, 1, 7), -EREMOTEIO);
+	assert_int_equal(h.calls, 1);
+	assert_ptr_equal(h.chip, &r->a.chip);
+	assert_int_equal(h.now, 7);
+	assert_int_equal(r->bus.last_extra_ns, 123);
+	assert_int_equal(r->bus.last_bits, 11);
+	/* the write never reached the chip: still in standby */
+	h.rc = 0;
+	assert_int_equal(reg_read(r, 0x1D, MMA_REG_CTRL_REG1, &b, 1, 8), 2);
+	assert_int_equal(b, 0x00);
+	assert_int_equal(h.calls, 2); /* once per transfer, not per message */
+	/* every entry point asks it: SMBus, read(), write(); errno passes through */
+	h.rc = -ETIMEDOUT;
+	union i2c_smbus_data d;
+	struct i2c_smbus_ioctl_data sd = { I2C_SMBUS_READ, 0x0C, I2C_SMBUS_BYTE_DATA, &d };
+	r->file.addr = 0x21;
+	assert_int_equal(sim_i2c_ioctl(&r->bus, &r->file, I2C_SMBUS, (unsigned long)&sd, 0),
+			 -ETIMEDOUT);
+	assert_ptr_equal(h.chip, &r->g.chip);
+	h.rc = -EIO;
+	assert_int_equal(sim_i2c_read(&r->bus, &r->file, &b, 1, 0), -EIO);
+	h.rc = -ENXIO;
+	assert_int_equal(sim_i2c_write(&r->bus, &r->file, w, 2, 0), -ENXIO);
+	assert_int_equal(h.calls, 5);
+	/* an address with no chip is passed as NULL; argument errors come first */
+	h.rc = 0;
+	assert_int_equal(reg_read(r, 0x50, 0, &b, 1, 0), -ENXIO);
+	assert_null(h.chip);
+	assert_int_equal(rdwr(r, &m, 0, 0), -EINVAL);
+	assert_int_equal(h.calls, 6);
+}
+
+static void test_i2c_timeout_sets_the_adapter_timeout(void **state)
+{
+	struct rig *r = *state;
+
+	assert_int_equal(r->bus.timeout_ns, 1000000000ll); /* i2c-core default: HZ */
+	assert_int_equal(sim_i2c_ioctl(&r->bus, &r->file, I2C_TIMEOUT, 5, 0), 0);
+	assert_int_equal(r->bus.timeout_ns, 50 * MS); /* units of 10 ms */
+}
+
 int main(void)
 {
 	const struct CMUnitTest tests[] = {
@@ -250,6 +352,9 @@ int main(void)
 		cmocka_unit_test_setup(test_nack_window_eremoteio, rig_setup),
 		cmocka_unit_test_setup(test_slave_and_smbus, rig_setup),
 		cmocka_unit_test_setup(test_read_write_fd, rig_setup),
+		cmocka_unit_test_setup(test_bus_bits_per_transfer, rig_setup),
+		cmocka_unit_test_setup(test_fault_hook_fails_transfers_before_the_chip, rig_setup),
+		cmocka_unit_test_setup(test_i2c_timeout_sets_the_adapter_timeout, rig_setup),
 		cmocka_unit_test(test_scenario_parse),
 	};
 	return cmocka_run_group_tests(tests, NULL, NULL);

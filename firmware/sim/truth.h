@@ -1,0 +1,49 @@
+/*
+ * truth.h - what the simulator really did, written next to the recording for tests to compare
+ * (docs/simulator.md "Truth file").
+ *
+ * Records, per chip, every active run (its sample clock and how many samples it produced) and,
+ * globally, every injected fault and free-form notes.  At library exit (a destructor) the
+ * record is written to $IMUSIM_TRUTH (set by `imusim --truth PATH`) as JSON, plus one file
+ * PATH.<chip>.instants per chip that ran: a .npy array of int64, the true instant (ns, the
+ * simulator clock) of every produced sample of every run, in order.  Nothing is written if
+ * IMUSIM_TRUTH is unset or if this process recorded nothing (a shell or helper process that
+ * merely inherited LD_PRELOAD does not overwrite the daemon's truth).
+ *
+ * Global state: the record is the library's one truth registry (inherent: a destructor writes
+ * it), guarded by its own mutex; it lives only in truth.c.
+ *
+ * Error rule: the recording functions cannot fail (an allocation failure marks the record
+ * incomplete, written as "complete": false); sim_truth_write returns 0 or -1 with errno set.
+ */
+#ifndef IMUSIM_TRUTH_H
+#define IMUSIM_TRUTH_H
+
+#include <stdint.h>
+
+#include "sampleclock.h"
+#include "scenario.h"
+
+#define SIM_TRUTH_CHIPS 2 /* chip_id 0 gyro, 1 accel */
+
+/* A run of chip chip_id starts with clock sc (copied).  An open run of that chip is first
+ * closed at sc->t_valid. */
+void sim_truth_run_begin(unsigned chip_id, const struct sample_clock *sc);
+/* The open run of chip_id stops at now: it produced sample_clock_count(sc, now) samples. */
+void sim_truth_run_end(unsigned chip_id, int64_t now);
+/* An injected fault on chip ("gyro", "accel" or "bus"), type e.g. "nack", over
+ * [t_start_ns, t_end_ns] (equal for an instantaneous one); detail may be NULL. */
+void sim_truth_fault(const char *chip, const char *type, int64_t t_start_ns, int64_t t_end_ns,
+		     const char *detail);
+/* A free-form key/value pair in the "notes" object (a repeated key keeps the last value). */
+void sim_truth_note(const char *key, const char *value);
+/* The scenario as effectively used (copied).  If never called, the writer derives it from
+ * IMUSIM_SCENARIO, IMUSIM_SEED and IMUSIM_BUS exactly as the library does. */
+void sim_truth_set_scenario(const struct scenario *s);
+
+/* Write the record to path (and path.<chip>.instants); open runs are taken to end at now. */
+int sim_truth_write(const char *path, int64_t now);
+/* Forget everything (tests). */
+void sim_truth_clear(void);
+
+#endif

@@ -1,0 +1,48 @@
+"""Helpers shared by the end-to-end tests: paths of the built binaries and the host CLI runner.
+
+Kept out of conftest.py so that test modules import it by a name no other test tree uses.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent.parent
+FW = ROOT / "firmware" / "build"
+IMULOGD = FW / "imulogd"
+IMUSIM = FW / "imusim"
+
+
+@dataclass(frozen=True)
+class Run:
+    """Result of one command: exit code and captured output."""
+
+    returncode: int
+    stdout: str
+    stderr: str
+
+
+def run(cmd: Sequence[str | os.PathLike[str]], timeout: float = 120.0) -> Run:
+    """Run a command, capturing its output as text."""
+    proc = subprocess.run(
+        [str(c) for c in cmd], capture_output=True, text=True, timeout=timeout, check=False
+    )
+    return Run(proc.returncode, proc.stdout, proc.stderr)
+
+
+def imulog(*args: str | os.PathLike[str]) -> Run:
+    """Run the host CLI with the interpreter running the tests."""
+    return run([sys.executable, "-m", "imulog.cli", *[str(a) for a in args]])
+
+
+def imulog_json(*args: str | os.PathLike[str]) -> dict:
+    """Run ``imulog ARGS --json`` and parse its stdout; fail with its stderr if it failed."""
+    r = imulog(*args, "--json")
+    assert r.returncode == 0, f"imulog {' '.join(map(str, args))} failed: {r.stderr}"
+    return json.loads(r.stdout)
