@@ -16,6 +16,7 @@ OUT    := out
 
 DEMO_RATE     ?= 800
 DEMO_DURATION ?= 1800
+DEMO_SCENARIO ?= firmware/sim/scenarios/bench-static.ini
 
 .PHONY: all firmware venv test demo clean
 all: firmware venv
@@ -39,8 +40,8 @@ test: all
 demo: all
 	@mkdir -p $(OUT)
 	@rm -f $(OUT)/demo.imlog $(OUT)/demo-allan.png
-	@echo "== recording $(DEMO_DURATION) virtual s at $(DEMO_RATE) Hz on the simulated chips"
-	$(FW)/imusim --virtual-time -- $(FW)/imulogd --rate $(DEMO_RATE) --duration $(DEMO_DURATION) --out $(OUT)/demo.imlog
+	@echo "== recording $(DEMO_DURATION) virtual s at $(DEMO_RATE) Hz on the simulated chips ($(DEMO_SCENARIO))"
+	$(FW)/imusim --virtual-time --scenario $(DEMO_SCENARIO) -- $(FW)/imulogd --rate $(DEMO_RATE) --duration $(DEMO_DURATION) --out $(OUT)/demo.imlog
 	@echo "== imulog info"
 	$(VENV)/bin/imulog info $(OUT)/demo.imlog
 	@echo "== imulog jitter"
