@@ -44,8 +44,9 @@ class _Parser(argparse.ArgumentParser):
 
 
 def _is_recording(path: str) -> bool:
+    """A ``.imlog`` file, or any file that starts with the recording magic."""
     with open(path, "rb") as f:
-        return f.read(len(F.MAGIC)) == F.MAGIC
+        return path.endswith(F.SUFFIX) or f.read(len(F.MAGIC)) == F.MAGIC
 
 
 def _open_recording(path: str) -> Recording:

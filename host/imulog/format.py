@@ -11,6 +11,8 @@ import numpy as np
 
 #: File magic, ``\\x89IMULOG\\n`` (format.md §1).
 MAGIC = b"\x89IMULOG\n"
+#: File name suffix of a recording (format.md); such a file is always read as a recording.
+SUFFIX = ".imlog"
 #: Block sync marker, ``\\xA5\\x5AIMBLK\\r`` (format.md §2).
 SYNC = b"\xa5\x5aIMBLK\r"
 

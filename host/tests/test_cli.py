@@ -134,6 +134,11 @@ def test_bad_files(capsys, tmp_path, recfile):
     txt.write_text("not a recording\n")
     rc, _, err = run(capsys, "info", str(txt))
     assert rc == 1 and "not an imulog recording" in err and err.count("\n") == 1
+    (tmp_path / "junk.imlog").write_bytes(b"\x00garbage that is not a recording" * 10)
+    for cmd in ("info", "jitter", "allan"):
+        # A .imlog name means a recording: never fall back to the text loader's messages.
+        rc, _, err = run(capsys, cmd, str(tmp_path / "junk.imlog"))
+        assert rc == 1 and "not an imulog recording (bad magic)" in err, (cmd, err)
     bad = bytearray(open(recfile, "rb").read())
     bad[60] ^= 1
     (tmp_path / "h.imlog").write_bytes(bytes(bad))
