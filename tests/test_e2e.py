@@ -221,3 +221,30 @@ def test_simulator_rejects_a_bad_scenario(firmware: Path, tmp_path: Path) -> Non
     )
     assert proc.returncode == 2
     assert f"{scen}:2" in proc.stderr
+
+
+def test_full_disk_keeps_what_was_recorded(firmware: Path, tmp_path: Path) -> None:
+    """ENOSPC mid-run: exit 5, one line naming the file, and every complete block readable."""
+    mnt = tmp_path / "small"
+    mnt.mkdir()
+    mounted = subprocess.run(["mount", "-t", "tmpfs", "-o", "size=256k", "tmpfs", str(mnt)],
+                             capture_output=True, check=False)
+    if mounted.returncode != 0:
+        pytest.skip("cannot mount a small tmpfs here (needs root)")
+    try:
+        path = mnt / "full.imlog"
+        proc = subprocess.run(
+            [str(IMUSIM), "--virtual-time", "--", str(IMULOGD), "--rate", "800",
+             "--duration", "60", "--quiet", "--out", str(path)],
+            capture_output=True, text=True, timeout=60, check=False,
+        )
+        assert proc.returncode == 5, proc.stderr
+        lines = proc.stderr.strip().splitlines()
+        assert len(lines) == 1 and str(path) in lines[0] and "No space left" in lines[0]
+        doc = imulog_json("info", path)
+        assert doc["closed_cleanly"] is False
+        assert doc["damaged_blocks"] == 0
+        # 256 KiB of 24-byte records, less headers and the torn tail: thousands of samples.
+        assert sum(s["samples"] for s in doc["sensors"]) > 5000
+    finally:
+        subprocess.run(["umount", str(mnt)], check=False)
