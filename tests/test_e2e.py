@@ -7,6 +7,7 @@ accounting (recorded + lost = produced) and the clean close.
 
 from __future__ import annotations
 
+import shutil
 import signal
 import subprocess
 import time
@@ -248,3 +249,18 @@ def test_full_disk_keeps_what_was_recorded(firmware: Path, tmp_path: Path) -> No
         assert sum(s["samples"] for s in doc["sensors"]) > 5000
     finally:
         subprocess.run(["umount", str(mnt)], check=False)
+
+
+def test_daemon_is_valgrind_clean_under_the_simulator(firmware: Path, tmp_path: Path) -> None:
+    """The real acquisition path (not only the unit tests) has no memory errors or leaks."""
+    if shutil.which("valgrind") is None:
+        pytest.skip("valgrind not installed")
+    path = tmp_path / "vg.imlog"
+    proc = subprocess.run(
+        [str(IMUSIM), "--virtual-time", "--", "valgrind", "-q", "--error-exitcode=99",
+         "--leak-check=full", "--errors-for-leak-kinds=definite,indirect", str(IMULOGD),
+         "--rate", "800", "--duration", "5", "--quiet", "--out", str(path)],
+        capture_output=True, text=True, timeout=300, check=False,
+    )
+    assert proc.returncode == 0, proc.stderr
+    assert imulog_json("info", path)["closed_cleanly"] is True
