@@ -2,8 +2,9 @@
 #
 #   make          build the daemon, the simulator and the host tool (.venv/bin/imulog)
 #   make test     C unit tests (ASan/UBSan + valgrind), ruff, Python tests, end-to-end tests
-#   make demo     record 30 virtual minutes of simulated 800 Hz data (imusim --virtual-time),
-#                 then info, jitter and allan (+ plot)
+#   make demo     record, analyse, show (scripts/demo): from real chips on /dev/i2c-1 if they
+#                 answer (10 min at 200 Hz), else 30 virtual minutes of simulated 800 Hz data
+#                 (imusim --virtual-time); then info, jitter and allan (+ plot)
 #   make clean
 #
 # Python: a virtual environment in .venv with host/ installed in editable mode (extras dev, plot,
@@ -38,18 +39,8 @@ test: all
 	$(VENV)/bin/python -m pytest -q host/tests tests
 
 demo: all
-	@mkdir -p $(OUT)
-	@rm -f $(OUT)/demo.imlog $(OUT)/demo-allan.png
-	@echo "== recording $(DEMO_DURATION) virtual s at $(DEMO_RATE) Hz on the simulated chips ($(DEMO_SCENARIO))"
-	$(FW)/imusim --virtual-time --scenario $(DEMO_SCENARIO) -- $(FW)/imulogd --rate $(DEMO_RATE) --duration $(DEMO_DURATION) --out $(OUT)/demo.imlog
-	@echo "== imulog info"
-	$(VENV)/bin/imulog info $(OUT)/demo.imlog
-	@echo "== imulog jitter"
-	$(VENV)/bin/imulog jitter $(OUT)/demo.imlog
-	@echo "== imulog allan"
-	$(VENV)/bin/imulog allan $(OUT)/demo.imlog --plot $(OUT)/demo-allan.png
-	@echo "recording: $(OUT)/demo.imlog"
-	@echo "Allan deviation plot: $(OUT)/demo-allan.png"
+	FW=$(FW) VENV=$(VENV) OUT=$(OUT) DEMO_RATE=$(DEMO_RATE) DEMO_DURATION=$(DEMO_DURATION) \
+	  DEMO_SCENARIO=$(DEMO_SCENARIO) ./scripts/demo
 
 clean:
 	$(MAKE) -C firmware clean
