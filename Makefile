@@ -5,6 +5,7 @@
 #   make demo     record, analyse, show (scripts/demo): from real chips on /dev/i2c-1 if they
 #                 answer (10 min at 200 Hz), else 30 virtual minutes of simulated 800 Hz data
 #                 (imusim --virtual-time); then info, jitter and allan (+ plot)
+#   make bench    benchmarks; results (with the command) written to docs/bench.md
 #   make clean
 #
 # Python: a virtual environment in .venv with host/ installed in editable mode (extras dev, plot,
@@ -19,7 +20,7 @@ DEMO_RATE     ?= 800
 DEMO_DURATION ?= 1800
 DEMO_SCENARIO ?= firmware/sim/scenarios/bench-static.ini
 
-.PHONY: all firmware venv test demo clean
+.PHONY: all firmware venv test demo bench clean
 all: firmware venv
 
 firmware:
@@ -35,12 +36,19 @@ $(VENV)/.installed: host/pyproject.toml
 
 test: all
 	$(MAKE) -C firmware check
-	$(VENV)/bin/ruff check host tests
+	$(VENV)/bin/ruff check host tests bench
 	$(VENV)/bin/python -m pytest -q host/tests tests
 
 demo: all
 	FW=$(FW) VENV=$(VENV) OUT=$(OUT) DEMO_RATE=$(DEMO_RATE) DEMO_DURATION=$(DEMO_DURATION) \
 	  DEMO_SCENARIO=$(DEMO_SCENARIO) ./scripts/demo
+
+bench: all
+	@mkdir -p $(OUT)
+	$(VENV)/bin/python bench/bench_allan.py --out $(OUT)/bench-allan.md
+	{ echo "# Benchmarks"; echo; echo "Written by \`make bench\`; each section names the command that produced it."; \
+	  echo; cat $(OUT)/bench-allan.md; } > docs/bench.md
+	@echo "results: docs/bench.md"
 
 clean:
 	$(MAKE) -C firmware clean

@@ -177,14 +177,20 @@ def oadev(x: np.ndarray, rate_hz: float, m: np.ndarray | list[int] | None = None
     if not np.all(np.isfinite(x)):
         raise ValueError("samples contain NaN or infinity")
     tau0 = 1.0 / rate_hz
+    trailing = x.shape[1:]
+    # One contiguous row per axis (time last): each second difference then streams through
+    # memory once per operation, into one reused buffer, and the sum of squares is a BLAS dot.
+    # (always a copy: the mean is removed in place and the caller's array must not change).
+    rows = x.reshape(x.shape[0], -1).T.copy(order="C")
+    rows -= rows.mean(axis=1, keepdims=True)
     if input_type == "rate":
-        theta = np.empty((x.shape[0] + 1, *x.shape[1:]), dtype=np.float64)
-        theta[0] = 0.0
-        np.cumsum(x - x.mean(axis=0), axis=0, out=theta[1:])
+        theta = np.empty((rows.shape[0], rows.shape[1] + 1), dtype=np.float64)
+        theta[:, 0] = 0.0
+        np.cumsum(rows, axis=1, out=theta[:, 1:])
         theta *= tau0
     else:
-        theta = x - x.mean(axis=0)
-    N = theta.shape[0]
+        theta = rows
+    N = theta.shape[1]
     ms = octave_grid(N, "phase") if m is None else np.asarray(m)
     if ms.size and not np.all(ms == np.rint(ms)):
         raise ValueError("averaging factors m must be integers")
@@ -193,9 +199,17 @@ def oadev(x: np.ndarray, rate_hz: float, m: np.ndarray | list[int] | None = None
         raise ValueError(
             f"averaging factors must be in 1..{(N - 1) // 2} for {N} phase points"
         )
-    adev = np.empty((ms.size, *x.shape[1:]), dtype=np.float64)
-    for i, mi in enumerate(ms):
-        d = theta[2 * mi :] - 2.0 * theta[mi : N - mi] + theta[: N - 2 * mi]
+    adev = np.empty((ms.size, theta.shape[0]), dtype=np.float64)
+    buf = np.empty(max(N - 2 * int(ms.min()), 0) if ms.size else 0, dtype=np.float64)
+    for i, mi in enumerate(ms.tolist()):
+        n = N - 2 * mi
+        d = buf[:n]
         tau = mi * tau0
-        adev[i] = np.sqrt(np.einsum("i...,i...->...", d, d) / (2.0 * tau * tau * (N - 2 * mi)))
+        for a, th in enumerate(theta):
+            # d = θ[k+2m] − 2 θ[k+m] + θ[k], without temporaries
+            np.subtract(th[2 * mi :], th[mi : N - mi], out=d)
+            np.subtract(d, th[mi : N - mi], out=d)
+            np.add(d, th[:n], out=d)
+            adev[i, a] = np.sqrt(np.dot(d, d) / (2.0 * tau * tau * n))
+    adev = adev.reshape((ms.size, *trailing))
     return AllanResult(tau_s=ms * tau0, adev=adev, n_terms=N - 2 * ms, m=ms)

@@ -24,6 +24,16 @@ def naive_oadev(y, tau0, m):
     return (s / (2 * n)) ** 0.5, n
 
 
+def test_input_is_not_modified():
+    """The estimator removes the mean on its own copy, never on the caller's array."""
+    for shape in [(500,), (500, 3)]:
+        x = np.random.default_rng(4).normal(5.0, 1.0, shape)
+        keep = x.copy()
+        oadev(x, 10.0)
+        oadev(x, 10.0, input_type="phase")
+        np.testing.assert_array_equal(x, keep)
+
+
 def test_against_naive():
     rng = np.random.default_rng(7)
     y = rng.normal(3.0, 0.5, size=(401, 2)) + np.linspace(0, 0.3, 401)[:, None]
