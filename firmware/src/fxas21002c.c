@@ -47,35 +47,12 @@ double fxas_sensitivity_mdps(unsigned int range_dps)
 	}
 }
 
-static void set_fault(struct fxas_state *st, const char *what, uint8_t reg, uint8_t expected,
-		      uint8_t actual)
-{
-	st->fault = (struct chip_fault){ .valid = true, .what = what, .reg = reg,
-					 .expected = expected, .actual = actual };
-}
-
-/* Write a configuration register, read it back and check the bits in mask held. */
+/* Verified configuration write; record = log the pair for the file's descriptor. */
 static int write_verify(struct fxas_state *st, const char *name, uint8_t reg, uint8_t val,
 			uint8_t mask, bool record)
 {
-	uint8_t rb;
-	int err = xport_write_reg(st->xp, st->cfg.addr, reg, val);
-
-	if (err < 0)
-		return err;
-	err = xport_read_reg(st->xp, st->cfg.addr, reg, &rb);
-	if (err < 0)
-		return err;
-	if ((rb & mask) != (val & mask)) {
-		set_fault(st, name, reg, val, rb);
-		return -EIO;
-	}
-	if (record && st->n_regs < SENSOR_MAX_CONFIG_REGS) {
-		st->regs[st->n_regs][0] = reg;
-		st->regs[st->n_regs][1] = val;
-		st->n_regs++;
-	}
-	return 0;
+	return chip_write_verify(st->xp, st->cfg.addr, name, reg, val, mask, &st->fault,
+				 record ? &st->log : NULL);
 }
 
 int fxas_probe(struct fxas_state *st, const struct xport *xp, const struct fxas_config *cfg)
@@ -103,7 +80,7 @@ int fxas_probe(struct fxas_state *st, const struct xport *xp, const struct fxas_
 		return 0;
 	}
 	if (id != FXAS_WHO_AM_I_PROD) {
-		set_fault(st, "WHO_AM_I", FXAS_REG_WHO_AM_I, FXAS_WHO_AM_I_PROD, id);
+		chip_fault_set(&st->fault, "WHO_AM_I", FXAS_REG_WHO_AM_I, FXAS_WHO_AM_I_PROD, id);
 		return -ENODEV;
 	}
 	return 0;
@@ -134,7 +111,8 @@ int fxas_reset(struct fxas_state *st)
 		if (!(v & FXAS_CTRL_REG1_RST_MASK))
 			return 0;
 	}
-	set_fault(st, "CTRL_REG1.RST (soft reset)", FXAS_REG_CTRL_REG1, 0, FXAS_CTRL_REG1_RST_MASK);
+	chip_fault_set(&st->fault, "CTRL_REG1.RST (soft reset)", FXAS_REG_CTRL_REG1, 0,
+		       FXAS_CTRL_REG1_RST_MASK);
 	return -ETIMEDOUT;
 }
 
@@ -144,7 +122,7 @@ int fxas_configure(struct fxas_state *st)
 	uint8_t ctrl0, ctrl1, frame[SENSOR_FRAME_LEN];
 	int err;
 
-	st->n_regs = 0;
+	st->log.n = 0;
 	/* 1. Standby: register writes are only safe in Standby (sensors.md §1.10). */
 	err = write_verify(st, "CTRL_REG1", FXAS_REG_CTRL_REG1, 0x00, 0xFF & ~FXAS_CTRL_REG1_RST_MASK,
 			   false);
@@ -234,8 +212,7 @@ void fxas_get_info(const struct fxas_state *st, struct sensor_info *info)
 	info->oversampling = "none";
 	info->has_temp = true;
 	info->temp_scale = 1.0;
-	memcpy(info->config_regs, st->regs, sizeof(info->config_regs));
-	info->n_config_regs = st->n_regs;
+	chip_reg_log_export(&st->log, info);
 }
 
 static int fxas_ops_read_frame(void *drv, struct imu_frame *f)

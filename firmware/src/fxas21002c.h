@@ -11,6 +11,7 @@
 #include <stdbool.h>
 #include <stdint.h>
 
+#include "chip_setup.h"
 #include "sensor.h"
 #include "transport.h"
 
@@ -26,8 +27,7 @@ struct fxas_state {
 	uint8_t who_am_i;
 	bool engineering_sample; /* WHO_AM_I 0xD6 */
 	double scale;            /* rad/s per count */
-	uint8_t regs[SENSOR_MAX_CONFIG_REGS][2];
-	unsigned int n_regs;
+	struct chip_reg_log log; /* configuration registers as written */
 	struct chip_fault fault;
 };
 

@@ -37,34 +37,12 @@ int mma_fs_code(unsigned int range_g)
 	}
 }
 
-static void set_fault(struct mma_state *st, const char *what, uint8_t reg, uint8_t expected,
-		      uint8_t actual)
-{
-	st->fault = (struct chip_fault){ .valid = true, .what = what, .reg = reg,
-					 .expected = expected, .actual = actual };
-}
-
+/* Verified configuration write; record = log the pair for the file's descriptor. */
 static int write_verify(struct mma_state *st, const char *name, uint8_t reg, uint8_t val,
 			uint8_t mask, bool record)
 {
-	uint8_t rb;
-	int err = xport_write_reg(st->xp, st->cfg.addr, reg, val);
-
-	if (err < 0)
-		return err;
-	err = xport_read_reg(st->xp, st->cfg.addr, reg, &rb);
-	if (err < 0)
-		return err;
-	if ((rb & mask) != (val & mask)) {
-		set_fault(st, name, reg, val, rb);
-		return -EIO;
-	}
-	if (record && st->n_regs < SENSOR_MAX_CONFIG_REGS) {
-		st->regs[st->n_regs][0] = reg;
-		st->regs[st->n_regs][1] = val;
-		st->n_regs++;
-	}
-	return 0;
+	return chip_write_verify(st->xp, st->cfg.addr, name, reg, val, mask, &st->fault,
+				 record ? &st->log : NULL);
 }
 
 int mma_probe(struct mma_state *st, const struct xport *xp, const struct mma_config *cfg)
@@ -87,7 +65,7 @@ int mma_probe(struct mma_state *st, const struct xport *xp, const struct mma_con
 		return err;
 	st->who_am_i = id;
 	if (id != MMA_WHO_AM_I_VALUE) {
-		set_fault(st, "WHO_AM_I", MMA_REG_WHO_AM_I, MMA_WHO_AM_I_VALUE, id);
+		chip_fault_set(&st->fault, "WHO_AM_I", MMA_REG_WHO_AM_I, MMA_WHO_AM_I_VALUE, id);
 		return -ENODEV;
 	}
 	return 0;
@@ -117,7 +95,8 @@ int mma_reset(struct mma_state *st)
 		if (!(v & MMA_CTRL_REG2_RST_MASK))
 			return 0;
 	}
-	set_fault(st, "CTRL_REG2.RST (soft reset)", MMA_REG_CTRL_REG2, 0, MMA_CTRL_REG2_RST_MASK);
+	chip_fault_set(&st->fault, "CTRL_REG2.RST (soft reset)", MMA_REG_CTRL_REG2, 0,
+		       MMA_CTRL_REG2_RST_MASK);
 	return -ETIMEDOUT;
 }
 
@@ -127,7 +106,7 @@ int mma_configure(struct mma_state *st)
 	unsigned int wait_us;
 	int err;
 
-	st->n_regs = 0;
+	st->log.n = 0;
 	/* 1. Standby: configuration registers may only be changed in Standby (sensors.md §2.10). */
 	err = write_verify(st, "CTRL_REG1", MMA_REG_CTRL_REG1, 0x00, 0xFF, false);
 	if (err < 0)
@@ -212,8 +191,7 @@ void mma_get_info(const struct mma_state *st, struct sensor_info *info)
 	info->oversampling = st->lnoise ? "high-res+lnoise" : "high-res";
 	info->has_temp = false;
 	info->temp_scale = 0.0;
-	memcpy(info->config_regs, st->regs, sizeof(info->config_regs));
-	info->n_config_regs = st->n_regs;
+	chip_reg_log_export(&st->log, info);
 }
 
 static int mma_ops_read_frame(void *drv, struct imu_frame *f)

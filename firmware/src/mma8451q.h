@@ -11,6 +11,7 @@
 #include <stdbool.h>
 #include <stdint.h>
 
+#include "chip_setup.h"
 #include "sensor.h"
 #include "transport.h"
 
@@ -26,8 +27,7 @@ struct mma_state {
 	uint8_t who_am_i;
 	bool lnoise;           /* CTRL_REG1.LNOISE set (only for ranges <= 4 g) */
 	double scale;          /* m/s^2 per 14-bit count */
-	uint8_t regs[SENSOR_MAX_CONFIG_REGS][2];
-	unsigned int n_regs;
+	struct chip_reg_log log; /* configuration registers as written */
 	struct chip_fault fault;
 };
 

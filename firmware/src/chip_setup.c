@@ -1,0 +1,40 @@
+/* chip_setup.c - verified configuration writes and their log (see chip_setup.h). */
+#include "chip_setup.h"
+
+#include <string.h>
+
+void chip_fault_set(struct chip_fault *fault, const char *what, uint8_t reg, uint8_t expected,
+		    uint8_t actual)
+{
+	*fault = (struct chip_fault){ .valid = true, .what = what, .reg = reg,
+				      .expected = expected, .actual = actual };
+}
+
+int chip_write_verify(const struct xport *xp, uint8_t addr, const char *name, uint8_t reg,
+		      uint8_t val, uint8_t mask, struct chip_fault *fault, struct chip_reg_log *log)
+{
+	uint8_t rb;
+	int err = xport_write_reg(xp, addr, reg, val);
+
+	if (err < 0)
+		return err;
+	err = xport_read_reg(xp, addr, reg, &rb);
+	if (err < 0)
+		return err;
+	if ((rb & mask) != (val & mask)) {
+		chip_fault_set(fault, name, reg, val, rb);
+		return -EIO;
+	}
+	if (log && log->n < SENSOR_MAX_CONFIG_REGS) {
+		log->regs[log->n][0] = reg;
+		log->regs[log->n][1] = val;
+		log->n++;
+	}
+	return 0;
+}
+
+void chip_reg_log_export(const struct chip_reg_log *log, struct sensor_info *info)
+{
+	memcpy(info->config_regs, log->regs, sizeof(info->config_regs));
+	info->n_config_regs = log->n;
+}

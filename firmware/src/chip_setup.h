@@ -1,0 +1,35 @@
+/* chip_setup.h - bring-up bookkeeping shared by the chip drivers: verified configuration
+ * writes, the log of (register, value) pairs that goes into the recording's sensor descriptor,
+ * and the detail of a failed step for the caller's error message.
+ *
+ * Error rule: int calls return 0 on success or a negative errno: the transport's, unchanged, or
+ * -EIO when a register read back does not hold the value written (the fault then names it).
+ */
+#ifndef IMULOG_CHIP_SETUP_H
+#define IMULOG_CHIP_SETUP_H
+
+#include <stdbool.h>
+#include <stdint.h>
+
+#include "sensor.h"
+#include "transport.h"
+
+/* Configuration registers as written at start-up, in write order (format.md §1.1). */
+struct chip_reg_log {
+	uint8_t regs[SENSOR_MAX_CONFIG_REGS][2];
+	unsigned int n;
+};
+
+/* Record what a failed bring-up step saw. */
+void chip_fault_set(struct chip_fault *fault, const char *what, uint8_t reg, uint8_t expected,
+		    uint8_t actual);
+
+/* Write reg := val on the chip at addr, read it back and check that the bits in mask held.
+ * On success the pair is appended to log (when log is not NULL and has room). */
+int chip_write_verify(const struct xport *xp, uint8_t addr, const char *name, uint8_t reg,
+		      uint8_t val, uint8_t mask, struct chip_fault *fault, struct chip_reg_log *log);
+
+/* Copy the log into the descriptor fields of info. */
+void chip_reg_log_export(const struct chip_reg_log *log, struct sensor_info *info);
+
+#endif
