@@ -22,6 +22,7 @@
 #include <string.h>
 
 #include "noise.h"
+#include "status.h"
 #include "truth.h"
 
 static const double fxas_odr_table[8] = { 800, 400, 200, 100, 50, 25, 12.5, 12.5 };
@@ -201,23 +202,12 @@ static void fxas_advance(struct chip *c, int64_t now)
 
 static void fxas_clear_axis(struct fxas *f, unsigned axis)
 {
-	uint8_t dr = (uint8_t)(f->dr_status & ~((1u << axis) | (0x10u << axis)));
-	dr &= 0x77;
-	if (dr & 0x07)
-		dr |= 0x08;
-	if (dr & 0x70)
-		dr |= 0x80;
-	f->dr_status = dr;
+	f->dr_status = sim_status_clear_axis(f->dr_status, axis);
 }
 
 static uint8_t fxas_f_status(const struct fxas *f)
 {
-	uint8_t v = (uint8_t)f->fifo_cnt;
-	if (f->f_ovf)
-		v |= 0x80;
-	if (fxas_wmkf(f))
-		v |= 0x40;
-	return v;
+	return sim_fifo_status(f->fifo_cnt, f->f_ovf, fxas_wmkf(f));
 }
 
 static uint8_t fxas_f_event(const struct fxas *f)

@@ -15,6 +15,7 @@
 #include <string.h>
 
 #include "noise.h"
+#include "status.h"
 #include "truth.h"
 
 static const double mma_odr_table[8] = { 800, 400, 200, 100, 50, 12.5, 6.25, 1.5625 };
@@ -210,23 +211,12 @@ static void mma_advance(struct chip *c, int64_t now)
 
 static void mma_clear_axis(struct mma *m, unsigned axis)
 {
-	uint8_t st = (uint8_t)(m->status & ~((1u << axis) | (0x10u << axis)));
-	st &= 0x77;
-	if (st & 0x07)
-		st |= 0x08;
-	if (st & 0x70)
-		st |= 0x80;
-	m->status = st;
+	m->status = sim_status_clear_axis(m->status, axis);
 }
 
 static uint8_t mma_f_status(const struct mma *m)
 {
-	uint8_t v = (uint8_t)m->fifo_cnt;
-	if (m->f_ovf)
-		v |= 0x80;
-	if (mma_wmrk(m))
-		v |= 0x40;
-	return v;
+	return sim_fifo_status(m->fifo_cnt, m->f_ovf, mma_wmrk(m));
 }
 
 static int mma_ack(struct chip *c, int64_t now)
