@@ -61,8 +61,10 @@ def test_jitter_tracks_sensor_clock(recording: Path) -> None:
         assert s["rate_nominal_hz"] == RATE
         ppm = (s["rate_measured_hz"] / RATE - 1) * 1e6
         # Timestamps are taken at the read; over 3 s a few ms of scheduling noise is ~1000 ppm of
-        # slope at worst, so the sign and size of the chip's own clock error must show through.
+        # slope at worst, so the sign and size of the chip's own clock error must show through,
+        # and the stated uncertainty must cover the truth (never a confident wrong number).
         assert abs(ppm - DEFAULT_PPM[s["chip"]]) < 1500, (s["chip"], ppm)
+        assert abs(ppm - DEFAULT_PPM[s["chip"]]) <= s["rate_uncertainty_ppm"], (s["chip"], s)
         iv = s["interval_s"]
         assert iv["min"] <= iv["mean"] <= iv["max"]
         assert iv["mean"] == pytest.approx(1 / RATE, rel=0.05)

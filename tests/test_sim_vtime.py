@@ -75,6 +75,9 @@ def test_jitter_shows_the_scenario_ppm_exactly(tmp_path: Path) -> None:
     want = {"FXAS21002C": 150.0, "MMA8451Q": -420.0}
     for chip, s in _by_chip(imulog_json("jitter", out)).items():
         assert s["rate_error_ppm"] == pytest.approx(want[chip], abs=1.0), (chip, s)
+        # The stated uncertainty covers the truth and is small enough to resolve the error.
+        assert abs(s["rate_error_ppm"] - want[chip]) <= s["rate_uncertainty_ppm"] < 100.0
+        assert s["rate_error_resolved"] is True
         assert s["dropped"] == 0 and s["duplicates"] == 0
 
 

@@ -21,7 +21,7 @@ import numpy as np
 from . import __version__, textio
 from . import format as F
 from .allan import log_grid, max_m, oadev, taus_to_m
-from .jitter import jitter, measured_rate
+from .jitter import fit_rate, jitter
 from .plot import PlotError, plot_adev
 from .reader import Recording, RecordingError, SensorInfo
 
@@ -53,6 +53,17 @@ def _open_recording(path: str) -> Recording:
     if not _is_recording(path):
         raise RecordingError(f"{path}: not an imulog recording (bad magic)")
     return Recording(path)
+
+
+def _timestamp_error_ns(s: SensorInfo, smp: Any) -> float:
+    """Known error bound of a recording's timestamps about their mean offset, ns.
+
+    Timestamps measured at the read (not TS_RECONSTRUCTED) are timer-polling ones: a sample is
+    stamped at the first poll after it was produced, within half a poll period (a quarter of
+    the sample period) of the mean offset. Reconstructed timestamps: no known floor (0).
+    """
+    measured = not np.any(smp.flags & F.FLAG_TS_RECONSTRUCTED)
+    return 1e9 / (4.0 * s.odr_hz) if measured and s.odr_hz > 0 else 0.0
 
 
 def _sensor_dict(s: SensorInfo) -> dict[str, Any]:
@@ -233,7 +244,10 @@ def jitter_report(path: str, time_column: int | None = None,
         for s in rec.sensors:
             smp = rec.samples(s)
             g = rec.gaps(s)
-            res = jitter(smp.t_ns, smp.seq, rate_hz or s.odr_hz, gaps=g).to_dict()
+            ts_err = _timestamp_error_ns(s, smp)
+            res = jitter(smp.t_ns, smp.seq, rate_hz or s.odr_hz, gaps=g,
+                         timestamp_error_ns=ts_err).to_dict()
+            res["timestamp_error_s"] = ts_err * 1e-9
             res["gap_records"] = {"count": len(g),
                                   "samples": int(g["count"].astype(np.int64).sum())}
             out["sensors"].append({"sensor_id": s.sensor_id, "name": s.name, "chip": s.chip,
@@ -256,8 +270,13 @@ def _print_jitter(r: dict[str, Any]) -> None:
         head = f"{s['chip']} ({s['name']})" if s["chip"] else r["file"]
         print(f"{head}: {s['samples']} samples")
         ppm = s["rate_error_ppm"]
-        print(f"  rate nominal {_fmt(s['rate_nominal_hz'], '.6f')} Hz  measured "
-              f"{_fmt(s['rate_measured_hz'], '.6f')} Hz  error {_fmt(ppm, '+.1f')} ppm")
+        line = (f"  rate nominal {_fmt(s['rate_nominal_hz'], '.6f')} Hz  measured "
+                f"{_fmt(s['rate_measured_hz'], '.6f')} Hz  error {_fmt(ppm, '+.1f')} ppm")
+        if s["rate_uncertainty_ppm"] is not None:
+            line += f" ± {s['rate_uncertainty_ppm']:.1f} ppm"
+            if s["rate_error_resolved"] is False:
+                line += " (not resolved: the record cannot tell this clock error from 0)"
+        print(line)
         iv = s["interval_s"]
         if iv["n"]:
             print(f"  interval [s] over {iv['n']}: mean {iv['mean']:.9f}  std {iv['std']:.3e}  "
@@ -384,12 +403,18 @@ def allan_report(path: str, sensor: str | None = None, per_decade: int = 10,
                 values *= RAD2DEG
                 out_unit = "deg/s"
             if rate_hz is None:
-                rate = measured_rate(smp.t_ns, smp.seq)
-                source = "measured"
-                if rate is None:
-                    rate, source = s.odr_hz, "nominal"
+                # τ0 from the measured rate only where the record resolves the chip's clock
+                # error; an unresolved measurement would be a confident wrong τ0.
+                fit = fit_rate(smp.t_ns, smp.seq, _timestamp_error_ns(s, smp))
+                rate, source = s.odr_hz, "nominal"
+                if fit is None:
                     notes.append("rate could not be measured from the timestamps; "
                                  "using the nominal ODR")
+                elif abs(fit.rate_hz / s.odr_hz - 1.0) * 1e6 > fit.uncertainty_ppm:
+                    rate, source = fit.rate_hz, "measured"
+                else:
+                    notes.append(f"the record does not resolve the chip's clock error "
+                                 f"(±{fit.uncertainty_ppm:.0f} ppm); using the nominal ODR")
             else:
                 rate, source = rate_hz, "option"
             series, stretch = _fill_or_stretch(smp.seq, values, allow_gaps, notes)

@@ -6,7 +6,7 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
-__all__ = ["IntervalStats", "JitterResult", "jitter", "measured_rate"]
+__all__ = ["IntervalStats", "JitterResult", "RateFit", "fit_rate", "jitter", "measured_rate"]
 
 
 @dataclass(frozen=True)
@@ -26,6 +26,41 @@ class IntervalStats:
 
 
 @dataclass(frozen=True)
+class RateFit:
+    """Sample period fitted to the timestamps, with how far it can be trusted.
+
+    The fit is t = a_j + T · seq, one common period T and one offset a_j per run of consecutive
+    seq (a run ends wherever seq does not step by exactly 1). Offsets per run keep an estimated
+    GAP count (format.md §3.2: the OVERWRITE and READ_ERROR counts are estimates) from biasing T.
+
+    Attributes
+    ----------
+    rate_hz : float
+        1 / T, Hz.
+    stderr_ppm : float
+        Standard error of T relative to T, ppm, assuming independent timestamp errors.
+    resolution_ppm : float
+        Worst-case error of T relative to T, ppm, if every timestamp error were as large as the
+        largest residual (or the known timestamp error, if larger): δ · Σ|s′| / Σ s′² / T
+        (s′ = seq minus its run mean). Timestamps taken at
+        host-timer ticks (timer-polling mode) carry a deterministic beat, not independent noise,
+        so this bound, not ``stderr_ppm``, is what a short record can resolve.
+    runs : int
+        Runs of consecutive seq used.
+    """
+
+    rate_hz: float
+    stderr_ppm: float
+    resolution_ppm: float
+    runs: int
+
+    @property
+    def uncertainty_ppm(self) -> float:
+        """The larger of 3 standard errors and the resolution, ppm."""
+        return max(3.0 * self.stderr_ppm, self.resolution_ppm)
+
+
+@dataclass(frozen=True)
 class JitterResult:
     """Timing statistics of one sample stream.
 
@@ -39,6 +74,13 @@ class JitterResult:
         1 / (least-squares slope of t against seq), Hz.
     rate_error_ppm : float or None
         (measured / nominal − 1) · 10⁶.
+    rate_stderr_ppm, rate_resolution_ppm : float or None
+        See :class:`RateFit`.
+    rate_uncertainty_ppm : float or None
+        max(3 · stderr, resolution), ppm: what the measured rate can be trusted to.
+    rate_error_resolved : bool or None
+        Whether |rate_error_ppm| exceeds ``rate_uncertainty_ppm``; False means the record cannot
+        tell the clock error from zero (too short, or timestamps too coarse).
     interval_s : IntervalStats
         Intervals between consecutive recorded samples whose seq differs by exactly 1, s.
     dropped : int
@@ -62,6 +104,10 @@ class JitterResult:
     rate_nominal_hz: float | None
     rate_measured_hz: float | None
     rate_error_ppm: float | None
+    rate_stderr_ppm: float | None
+    rate_resolution_ppm: float | None
+    rate_uncertainty_ppm: float | None
+    rate_error_resolved: bool | None
     interval_s: IntervalStats
     dropped: int
     duplicates: int
@@ -77,34 +123,61 @@ class JitterResult:
         return asdict(self)
 
 
-def measured_rate(t_ns: np.ndarray, seq: np.ndarray) -> float | None:
-    """Sample rate from the least-squares slope of t against seq.
+def fit_rate(t_ns: np.ndarray, seq: np.ndarray, timestamp_error_ns: float = 0.0) -> RateFit | None:
+    """Fit the sample period to timestamps against sequence numbers (see :class:`RateFit`).
 
     Parameters
     ----------
-    t_ns : ndarray of int64 or float64
-        Sample times, ns.
-    seq : ndarray of int
+    t_ns : ndarray of int64 or float64, shape (N,)
+        Sample times in file order, ns.
+    seq : ndarray of int, shape (N,)
         Sequence numbers.
+    timestamp_error_ns : float
+        Known bound of a timestamp's error about its mean offset, ns, used as the floor of δ in
+        the resolution. Timestamps that stay on a host-timer grid leave no residual at all until
+        the beat slips, so without this floor a short record would claim an exact rate. For
+        timer-polling recordings it is a quarter of the sample period (half the poll period).
 
     Returns
     -------
-    float or None
-        1 / slope, Hz; None if fewer than 2 distinct seqs or a non-positive slope.
+    RateFit or None
+        None when the runs leave no degree of freedom to judge the fit by (fewer than three
+        samples in every run), or the fitted period is not positive.
     """
-    if len(t_ns) < 2:
+    t = np.asarray(t_ns)
+    n = int(t.size)
+    if n < 2:
         return None
-    s = seq.astype(np.float64)
-    s -= s.mean()
-    t = (np.asarray(t_ns) - t_ns[0]).astype(np.float64)
-    t -= t.mean()
-    ss = float(np.dot(s, s))
-    if ss == 0.0:
+    sq = np.asarray(seq, dtype=np.int64)
+    run = np.concatenate(([0], np.cumsum(np.diff(sq) != 1)))
+    nruns = int(run[-1]) + 1
+    size = np.bincount(run, minlength=nruns).astype(np.float64)
+    x = (sq - sq[0]).astype(np.float64)
+    y = (t - t[0]).astype(np.float64)
+    x -= (np.bincount(run, x, nruns) / size)[run]
+    y -= (np.bincount(run, y, nruns) / size)[run]
+    sxx = float(np.dot(x, x))
+    if sxx == 0.0:
         return None
-    slope_ns = float(np.dot(s, t)) / ss
-    if slope_ns <= 0:
+    period = float(np.dot(x, y)) / sxx
+    if period <= 0:
         return None
-    return 1e9 / slope_ns
+    dof = n - nruns - 1  # n points, one offset per run, one period
+    if dof < 1:
+        return None  # two points per run at most: a period, but nothing to judge it by
+    resid = y - period * x
+    stderr = float(np.sqrt(np.dot(resid, resid) / dof / sxx))
+    delta = max(float(np.abs(resid).max()), float(timestamp_error_ns))
+    bound = delta * float(np.abs(x).sum()) / sxx
+    used = int((size >= 2).sum())
+    return RateFit(rate_hz=1e9 / period, stderr_ppm=stderr / period * 1e6,
+                   resolution_ppm=bound / period * 1e6, runs=used)
+
+
+def measured_rate(t_ns: np.ndarray, seq: np.ndarray) -> float | None:
+    """Sample rate, Hz, from :func:`fit_rate`; None if it cannot be fitted."""
+    fit = fit_rate(t_ns, seq)
+    return None if fit is None else fit.rate_hz
 
 
 def _interval_stats(dt_ns: np.ndarray) -> IntervalStats:
@@ -121,7 +194,8 @@ def _interval_stats(dt_ns: np.ndarray) -> IntervalStats:
 
 
 def jitter(t_ns: np.ndarray, seq: np.ndarray | None = None, rate_nominal_hz: float | None = None,
-           gaps: np.ndarray | None = None, first_seq: int | None = 0) -> JitterResult:
+           gaps: np.ndarray | None = None, first_seq: int | None = 0,
+           timestamp_error_ns: float = 0.0) -> JitterResult:
     """Timing statistics of a sample stream.
 
     Parameters
@@ -138,6 +212,8 @@ def jitter(t_ns: np.ndarray, seq: np.ndarray | None = None, rate_nominal_hz: flo
     first_seq : int or None
         Seq of the first produced sample (0 for imulog recordings, format.md §3.1); samples lost
         before the first recorded one count as dropped. None: start from the first recorded seq.
+    timestamp_error_ns : float
+        Known timestamp error bound, ns (see :func:`fit_rate`).
 
     Returns
     -------
@@ -146,10 +222,12 @@ def jitter(t_ns: np.ndarray, seq: np.ndarray | None = None, rate_nominal_hz: flo
     t = np.asarray(t_ns)
     n = int(t.size)
     s = np.arange(n, dtype=np.int64) if seq is None else np.asarray(seq, dtype=np.int64)
-    rate = measured_rate(t, s)
-    ppm = None
-    if rate is not None and rate_nominal_hz:
-        ppm = (rate / rate_nominal_hz - 1.0) * 1e6
+    fit = fit_rate(t, s, timestamp_error_ns)
+    rate = None if fit is None else fit.rate_hz
+    ppm = resolved = None
+    if fit is not None and rate_nominal_hz:
+        ppm = (fit.rate_hz / rate_nominal_hz - 1.0) * 1e6
+        resolved = bool(abs(ppm) > fit.uncertainty_ppm)
     dseq = np.diff(s)
     dt_ns = np.diff(t)
     step1 = dseq == 1
@@ -183,6 +261,10 @@ def jitter(t_ns: np.ndarray, seq: np.ndarray | None = None, rate_nominal_hz: flo
         rate_nominal_hz=rate_nominal_hz,
         rate_measured_hz=rate,
         rate_error_ppm=ppm,
+        rate_stderr_ppm=None if fit is None else fit.stderr_ppm,
+        rate_resolution_ppm=None if fit is None else fit.resolution_ppm,
+        rate_uncertainty_ppm=None if fit is None else fit.uncertainty_ppm,
+        rate_error_resolved=resolved,
         interval_s=_interval_stats(dt_ns[step1]),
         dropped=dropped,
         duplicates=n - distinct,

@@ -79,7 +79,9 @@ def test_allan(capsys, recfile, tmp_path):
     assert ax[0]["m"] == [1, 20, 200] and ax[0]["n_terms"] == [2999, 2961, 2601]
     (s,) = d["sensors"]
     assert s["chip"] == "MMA8451Q" and all(a["chip"] == "MMA8451Q" for a in ax)
-    assert s["rate_source"] == "measured" and "rounded" in " ".join(s["notes"])
+    # Timestamps exactly at the nominal ODR: nothing to resolve, so τ0 is the nominal one.
+    assert s["rate_source"] == "nominal" and "rounded" in " ".join(s["notes"])
+    assert "does not resolve the chip's clock error" in " ".join(s["notes"])
     rc, out, _ = run(capsys, "allan", recfile, "--json", "--allow-gaps")
     d = json.loads(out)
     g, a = d["sensors"]  # default: every sensor
@@ -90,6 +92,21 @@ def test_allan(capsys, recfile, tmp_path):
     g = json.loads(out)["sensors"][0]
     assert g["stretch"]["policy"] == "longest_stretch" and g["n_samples"] == 2000
     assert g["stretch"]["seq_first"] == 0 and g["stretch"]["seq_last"] == 1999
+
+
+def test_allan_tau0_from_a_resolved_clock_error(capsys, tmp_path):
+    """A chip clock 1000 ppm fast over 15 s is resolved (±250 ppm): τ0 = 1 / measured rate."""
+    b, _ = W.simple_recording(n=3000, rate=200.2)
+    (tmp_path / "fast.imlog").write_bytes(b)
+    rc, out, _ = run(capsys, "allan", str(tmp_path / "fast.imlog"), "--json", "--sensor", "gyro")
+    (s,) = json.loads(out)["sensors"]
+    assert rc == 0 and s["rate_source"] == "measured"
+    assert abs(s["rate_hz"] - 200.2) < 1e-6
+    rc, out, _ = run(capsys, "jitter", str(tmp_path / "fast.imlog"), "--json")
+    g = json.loads(out)["sensors"][0]
+    # (the writer rounds the period to whole ns: 999.999 ppm)
+    assert g["rate_error_resolved"] is True and abs(g["rate_error_ppm"] - 1000.0) < 1e-2
+    assert g["rate_uncertainty_ppm"] < 1000.0 and g["timestamp_error_s"] == 1 / (4 * 200.0)
 
 
 def test_allan_plot(capsys, recfile, tmp_path):
