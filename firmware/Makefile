@@ -31,7 +31,7 @@ LIB_SRC    := $(filter-out src/main.c,$(DAEMON_SRC))
 SIM_SRC    := $(filter-out sim/imusim.c,$(wildcard sim/*.c))
 TEST_SRC   := $(wildcard tests/test_*.c)
 CLIENT_SRC := tools/gpio_watch.c
-HDRS       := $(wildcard src/*.h sim/*.h)
+HDRS       := $(wildcard src/*.h sim/*.h tests/*.h)
 
 DAEMON_OBJ := $(DAEMON_SRC:%.c=$(B)/%.o)
 LIB_OBJ    := $(LIB_SRC:%.c=$(B)/%.o)

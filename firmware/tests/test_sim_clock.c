@@ -23,15 +23,7 @@
 
 #define NS 1000000000ll
 
-/* |a - b| <= eps, printing both on failure */
-#define assert_near(a, b, eps) near_((double)(a), (double)(b), (double)(eps), __FILE__, __LINE__)
-static void near_(double a, double b, double eps, const char *file, int line)
-{
-	if (!(fabs(a - b) <= eps)) {
-		print_error("%.17g != %.17g (eps %.3g)\n", a, b, eps);
-		_fail(file, line);
-	}
-}
+#include "assert_near.h"
 
 static struct sample_clock make_clock(int64_t t0, double odr, double ppm, double drift)
 {
