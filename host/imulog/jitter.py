@@ -6,7 +6,7 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
-__all__ = ["IntervalStats", "JitterResult", "RateFit", "fit_rate", "jitter", "measured_rate"]
+__all__ = ["IntervalStats", "JitterResult", "RateFit", "fit_rate", "jitter"]
 
 
 @dataclass(frozen=True)
@@ -172,12 +172,6 @@ def fit_rate(t_ns: np.ndarray, seq: np.ndarray, timestamp_error_ns: float = 0.0)
     used = int((size >= 2).sum())
     return RateFit(rate_hz=1e9 / period, stderr_ppm=stderr / period * 1e6,
                    resolution_ppm=bound / period * 1e6, runs=used)
-
-
-def measured_rate(t_ns: np.ndarray, seq: np.ndarray) -> float | None:
-    """Sample rate, Hz, from :func:`fit_rate`; None if it cannot be fitted."""
-    fit = fit_rate(t_ns, seq)
-    return None if fit is None else fit.rate_hz
 
 
 def _interval_stats(dt_ns: np.ndarray) -> IntervalStats:

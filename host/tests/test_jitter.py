@@ -3,7 +3,7 @@
 import numpy as np
 
 from imulog.format import GAP_DTYPE
-from imulog.jitter import fit_rate, jitter, measured_rate
+from imulog.jitter import fit_rate, jitter
 
 
 def test_exact_intervals_and_rate_error():
@@ -52,9 +52,9 @@ def test_leading_loss_counts_as_dropped():
     assert jitter(seq * 1000, seq, None, first_seq=None).dropped == 0
 
 
-def test_measured_rate_edge_cases():
-    assert measured_rate(np.array([5]), np.array([0])) is None
-    assert measured_rate(np.array([5, 5]), np.array([3, 3])) is None
+def test_fit_rate_edge_cases():
+    assert fit_rate(np.array([5]), np.array([0])) is None
+    assert fit_rate(np.array([5, 5]), np.array([3, 3])) is None
     assert jitter(np.array([], dtype=np.int64)).interval_s.n == 0
 
 
