@@ -16,9 +16,8 @@ VENV   := .venv
 FW     := firmware/build
 OUT    := out
 
-DEMO_RATE     ?= 800
-DEMO_DURATION ?= 1800
-DEMO_SCENARIO ?= firmware/sim/scenarios/bench-static.ini
+# make demo: scripts/demo holds the defaults; DEMO_* variables given to make (command line or
+# environment) reach it through the environment.
 
 .PHONY: all firmware venv test demo bench clean
 all: firmware venv
@@ -40,8 +39,7 @@ test: all
 	$(VENV)/bin/python -m pytest -q host/tests tests
 
 demo: all
-	FW=$(FW) VENV=$(VENV) OUT=$(OUT) DEMO_RATE=$(DEMO_RATE) DEMO_DURATION=$(DEMO_DURATION) \
-	  DEMO_SCENARIO=$(DEMO_SCENARIO) ./scripts/demo
+	FW=$(FW) VENV=$(VENV) OUT=$(OUT) ./scripts/demo
 
 bench: all
 	@mkdir -p $(OUT)
