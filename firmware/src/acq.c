@@ -17,30 +17,42 @@
 #define ACQ_EVENT_INTERVAL_NS (10 * NS_PER_SEC) /* READ_ERROR events: 10 per 10 s per sensor */
 #define ACQ_EVENT_BURST       10
 
+/* The modes, as chrony registers its refclock drivers: a mode whose run is NULL is known by name
+ * but not built in, so the option still parses and is refused with its own message. */
+static const struct {
+	const char *name;
+	int (*run)(const struct acq_params *p, struct acq_outcome *out);
+} acq_modes[] = {
+	[ACQ_MODE_TIMER] = { "timer", acq_timer_run },
+	[ACQ_MODE_DRDY] = { "drdy", NULL },
+	[ACQ_MODE_FIFO] = { "fifo", NULL },
+};
+
+#define ACQ_N_MODES (sizeof(acq_modes) / sizeof(acq_modes[0]))
+
 const char *acq_mode_name(enum acq_mode mode)
 {
-	switch (mode) {
-	case ACQ_MODE_TIMER: return "timer";
-	}
-	return "?";
+	return (unsigned int)mode < ACQ_N_MODES ? acq_modes[mode].name : "?";
 }
 
 int acq_mode_parse(const char *name, enum acq_mode *mode)
 {
-	if (!strcmp(name, "timer")) {
-		*mode = ACQ_MODE_TIMER;
-		return 0;
+	for (unsigned int i = 0; i < ACQ_N_MODES; i++) {
+		if (!strcmp(name, acq_modes[i].name)) {
+			if (!acq_modes[i].run)
+				return -ENOSYS;
+			*mode = (enum acq_mode)i;
+			return 0;
+		}
 	}
 	return -EINVAL;
 }
 
 int acq_run(const struct acq_params *p, struct acq_outcome *out)
 {
-	switch (p->mode) {
-	case ACQ_MODE_TIMER:
-		return acq_timer_run(p, out);
-	}
-	return -EINVAL;
+	if ((unsigned int)p->mode >= ACQ_N_MODES || !acq_modes[p->mode].run)
+		return -EINVAL;
+	return acq_modes[p->mode].run(p, out);
 }
 
 void acq_sensor_start(struct acq_sensor *s, int64_t t_start_ns)

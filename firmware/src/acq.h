@@ -21,6 +21,8 @@
 
 enum acq_mode {
 	ACQ_MODE_TIMER = 0, /* poll STATUS+XYZ at 2 x ODR, keep frames with ZYXDR */
+	ACQ_MODE_DRDY = 1,  /* one read per data-ready edge (libgpiod), stamped with the edge time */
+	ACQ_MODE_FIFO = 2,  /* the chip FIFO drained in bursts at a watermark (edge or timer) */
 };
 
 struct acq_counters {
@@ -73,6 +75,7 @@ struct acq_outcome {
 };
 
 const char *acq_mode_name(enum acq_mode mode);
+/* 0, -EINVAL for an unknown name, -ENOSYS for a known mode not built in. */
 int acq_mode_parse(const char *name, enum acq_mode *mode);
 
 int acq_run(const struct acq_params *p, struct acq_outcome *out);

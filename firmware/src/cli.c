@@ -262,8 +262,15 @@ int cli_parse(int argc, char **argv, struct cli_config *cfg, char *err, size_t e
 			break;
 		case OPT_DURATION: r = parse_duration(optarg, &cfg->duration_ns, err, errlen); break;
 		case OPT_MODE:
-			if (acq_mode_parse(optarg, &cfg->mode) < 0)
-				r = fail(err, errlen, "invalid --mode '%s': supported modes: timer", optarg);
+			switch (acq_mode_parse(optarg, &cfg->mode)) {
+			case 0: break;
+			case -ENOSYS:
+				r = fail(err, errlen, "--mode %s is not built into this imulogd", optarg);
+				break;
+			default:
+				r = fail(err, errlen, "invalid --mode '%s': modes are timer, drdy, fifo",
+					 optarg);
+			}
 			break;
 		case 'q': cfg->quiet = true; break;
 		case 'h': cfg->action = CLI_HELP; break;
