@@ -106,7 +106,7 @@ int acq_sensor_frame(struct rec *r, struct acq_sensor *s, const struct imu_frame
 	}
 	s->failing = false;
 	if (count) {
-		err = rec_gap(r, s->id, count, s->last_sample_ns, t_ns, s->next_seq, reason);
+		err = rec_gap(r, s->id, count, s->last_sample_ns, t_ns, s->next_seq, reason, 0);
 		if (err < 0)
 			return err;
 		s->next_seq += count;

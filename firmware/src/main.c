@@ -177,7 +177,7 @@ int main(int argc, char **argv)
 			die(EXIT_OUTPUT, "the folder of output file %s does not exist", cfg.out);
 		if (err < 0)
 			die_errno(EXIT_OUTPUT, err, "cannot create output file in %s", cfg.out);
-		rec = rec_open(path, &hdr, &err);
+		rec = rec_open(path, &hdr, NULL, &err);
 		if (!rec && !(err == -EEXIST && is_dir)) { /* directory mode: take the next name */
 			if (err == -EEXIST)
 				die(EXIT_OUTPUT, "output file %s already exists (refusing to overwrite it)",

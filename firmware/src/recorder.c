@@ -1,4 +1,4 @@
-/* recorder.c - imulog format v1.0 writer (docs/format.md; every byte little-endian). */
+/* recorder.c - imulog format v1.1 writer (docs/format.md; every byte little-endian). */
 #include "recorder.h"
 
 #include <errno.h>
@@ -9,13 +9,14 @@
 #include <unistd.h>
 
 #include "crc32.h"
+#include "rec_writer.h"
 
 static const uint8_t rec_magic[8] = { 0x89, 'I', 'M', 'U', 'L', 'O', 'G', 0x0A };
 static const uint8_t rec_sync[8] = { 0xA5, 0x5A, 'I', 'M', 'B', 'L', 'K', 0x0D };
 
-/* Pending blocks, in flush order: GAP before SAMPLE (format.md §4). END is written by rec_close
- * only. */
-enum { P_EVENT, P_GAP, P_SAMPLE, P_TEMP, P_COUNT };
+/* Pending blocks, in flush order: GAP and DRAIN before SAMPLE (format.md §4). END is written by
+ * rec_close and rec_rotate only. */
+enum { P_EVENT, P_GAP, P_DRAIN, P_SAMPLE, P_TEMP, P_COUNT };
 
 static const struct {
 	uint16_t type;
@@ -24,6 +25,7 @@ static const struct {
 } pending_spec[P_COUNT] = {
 	[P_EVENT] = { REC_TYPE_EVENT, REC_LEN_EVENT, 256 },
 	[P_GAP] = { REC_TYPE_GAP, REC_LEN_GAP, 1024 },
+	[P_DRAIN] = { REC_TYPE_DRAIN, REC_LEN_DRAIN, 1024 },
 	[P_SAMPLE] = { REC_TYPE_SAMPLE, REC_LEN_SAMPLE, REC_SAMPLE_BLOCK_MAX },
 	[P_TEMP] = { REC_TYPE_TEMP, REC_LEN_TEMP, 256 },
 };
@@ -35,13 +37,18 @@ struct pending {
 };
 
 struct rec {
-	int fd;
+	struct rec_writer *w;
 	char *path;
-	int err;
+	int err;          /* sticky: ours or the writer's */
 	uint32_t block_seq;
+	uint32_t file_tag; /* low 32 bits of file_id, in every block header */
+	uint64_t bytes;   /* in the current segment */
 	unsigned int n_sensors;
 	bool dirty;       /* written since the last fsync */
 	int64_t last_fsync_ns;
+	int64_t fsync_interval_ns;
+	uint8_t *hdr;     /* the encoded header, re-used (patched) for the next segment */
+	size_t hdr_len;
 	struct pending p[P_COUNT];
 };
 
@@ -88,40 +95,20 @@ static void put_str(uint8_t *p, size_t n, const char *s)
 		memcpy(p, s, l);
 }
 
-/* ---- low-level I/O ---- */
+/* ---- errors ---- */
 
-static int write_all(int fd, const uint8_t *buf, size_t len)
+/* The sticky error: ours, or the writer thread's first failure. */
+static int check(struct rec *r)
 {
-	while (len) {
-		ssize_t w = write(fd, buf, len);
-
-		if (w < 0) {
-			if (errno == EINTR)
-				continue;
-			return -errno;
-		}
-		if (w == 0)
-			return -EIO;
-		buf += w;
-		len -= (size_t)w;
-	}
-	return 0;
-}
-
-static int do_fsync(struct rec *r)
-{
-	if (fsync(r->fd) < 0) {
-		/* EINVAL/EROFS: the output is a pipe or special file that cannot be synced (e.g.
-		 * /dev/null); there is nothing to make durable, so this is not a failure. */
-		if (errno != EINVAL && errno != EROFS)
-			return -errno;
-	}
-	r->dirty = false;
-	return 0;
+	if (!r->err)
+		r->err = recw_error(r->w);
+	return r->err;
 }
 
 static int fail(struct rec *r, int err)
 {
+	if (err == -ENOBUFS) /* a full queue: nothing was queued, and it is not sticky */
+		return err;
 	if (!r->err)
 		r->err = err;
 	return r->err;
@@ -158,14 +145,26 @@ static void encode_descriptor(uint8_t *d, unsigned int id, const struct rec_sens
 		d[112 + 2 * i] = in->config_regs[i][0];
 		d[113 + 2 * i] = in->config_regs[i][1];
 	}
+	/* 1.1 (format.md §1.1, offsets 128..151) */
+	d[128] = s->acq_mode;
+	d[129] = s->fifo_watermark;
+	d[130] = s->int_wired ? 1 : 0;
+	put_i64(d + 136, s->poll_period_ns);
+	put_i64(d + 144, s->ts_error_bound_ns);
 }
 
-static int write_header(struct rec *r, const struct rec_header *h)
+/* Offset of the 1.1 header extension (format.md §1.2): right after the descriptors. */
+static size_t ext_offset(unsigned int n_sensors)
 {
-	size_t len = REC_HEADER_FIXED_LEN + (size_t)h->n_sensors * REC_SENSOR_DESC_LEN + 4;
+	return REC_HEADER_FIXED_LEN + (size_t)n_sensors * REC_SENSOR_DESC_LEN;
+}
+
+/* Encode the header into r->hdr (kept for the next segments). */
+static int encode_header(struct rec *r, const struct rec_header *h)
+{
+	size_t len = ext_offset(h->n_sensors) + REC_HEADER_EXT_LEN + 4;
 	char host[65];
 	uint8_t *b;
-	int err;
 
 	len = (len + 7) & ~(size_t)7;
 	b = calloc(1, len);
@@ -193,71 +192,134 @@ static int write_header(struct rec *r, const struct rec_header *h)
 	put_u32(b + 140, 0);
 	for (unsigned int i = 0; i < h->n_sensors; i++)
 		encode_descriptor(b + REC_HEADER_FIXED_LEN + i * REC_SENSOR_DESC_LEN, i, &h->sensors[i]);
-	put_u32(b + len - 4, crc32_compute(b, len - 4));
-	err = write_all(r->fd, b, len);
-	free(b);
-	if (!err)
-		r->dirty = true;
-	return err;
+	r->hdr = b;
+	r->hdr_len = len;
+	return 0;
+}
+
+/* Set the segment's identity in the kept header and its CRC; the blocks get the new tag. */
+static void set_segment(struct rec *r, uint64_t file_id, uint64_t recording_id,
+			uint32_t segment_index)
+{
+	uint8_t *x = r->hdr + ext_offset(r->n_sensors);
+
+	put_u64(x, file_id);
+	put_u64(x + 8, recording_id);
+	put_u32(x + 16, segment_index);
+	put_u32(x + 20, 0);
+	put_u32(r->hdr + r->hdr_len - 4, crc32_compute(r->hdr, r->hdr_len - 4));
+	r->file_tag = (uint32_t)file_id;
+	r->block_seq = 0;
+	r->bytes = 0;
+}
+
+static uint32_t get_u32(const uint8_t *p)
+{
+	return (uint32_t)p[0] | (uint32_t)p[1] << 8 | (uint32_t)p[2] << 16 | (uint32_t)p[3] << 24;
+}
+
+static uint64_t get_u64(const uint8_t *p)
+{
+	return (uint64_t)get_u32(p) | (uint64_t)get_u32(p + 4) << 32;
 }
 
 /* ---- blocks ---- */
 
-/* Write one block: header + payload with a single write() (format.md §4). */
-static int write_block(struct rec *r, uint8_t *buf, uint16_t type, uint16_t len, uint32_t n)
+/* Fill in the header of the block in buf as block_seq seq; returns its total length. */
+static size_t seal_block(struct rec *r, uint8_t *buf, uint32_t seq, uint16_t type, uint16_t len,
+			 uint32_t n)
 {
 	uint32_t payload = n * len;
 	uint32_t crc;
-	int err;
 
 	memcpy(buf, rec_sync, 8);
-	put_u32(buf + 8, r->block_seq);
+	put_u32(buf + 8, seq);
 	put_u16(buf + 12, type);
 	put_u16(buf + 14, len);
 	put_u32(buf + 16, n);
 	put_u32(buf + 20, payload);
-	put_u32(buf + 24, 0);
+	put_u32(buf + 24, r->file_tag);
 	crc = crc32_update(0, buf + 8, 20);
 	crc = crc32_update(crc, buf + REC_BLOCK_HEADER_LEN, payload);
 	put_u32(buf + 28, crc);
-	err = write_all(r->fd, buf, REC_BLOCK_HEADER_LEN + (size_t)payload);
+	return REC_BLOCK_HEADER_LEN + (size_t)payload;
+}
+
+/* Hand n sealed buffers (blocks, or the header) to the writer, all or nothing. blocking: after
+ * a full queue, wait for it to drain and try once more (an empty queue takes any one write). */
+static int emit(struct rec *r, const uint8_t *const bufs[], const size_t lens[], unsigned int n,
+		uint32_t n_blocks, bool blocking)
+{
+	int err = recw_write(r->w, bufs, lens, n);
+
+	if (err == -ENOBUFS && blocking) {
+		recw_wait(r->w);
+		err = recw_write(r->w, bufs, lens, n);
+	}
 	if (err < 0)
-		return err;
-	r->block_seq++;
+		return fail(r, err);
+	for (unsigned int i = 0; i < n; i++)
+		r->bytes += lens[i];
+	r->block_seq += n_blocks;
 	r->dirty = true;
 	return 0;
 }
 
-int rec_flush(struct rec *r)
+/* Complete every pending block, in flush order, as one hand-over to the writer. */
+static int flush_pending(struct rec *r, bool blocking)
 {
+	const uint8_t *bufs[P_COUNT];
+	size_t lens[P_COUNT];
+	unsigned int n = 0;
 	int err;
 
-	if (r->err)
+	if (check(r))
 		return r->err;
 	for (int i = 0; i < P_COUNT; i++) {
 		struct pending *p = &r->p[i];
 
 		if (!p->n)
 			continue;
-		err = write_block(r, p->buf, pending_spec[i].type, pending_spec[i].len, p->n);
-		if (err < 0)
-			return fail(r, err);
-		p->n = 0;
+		lens[n] = seal_block(r, p->buf, r->block_seq + n, pending_spec[i].type,
+				     pending_spec[i].len, p->n);
+		bufs[n++] = p->buf;
 	}
+	if (!n)
+		return 0;
+	err = emit(r, bufs, lens, n, n, blocking);
+	if (err < 0)
+		return err;
+	for (int i = 0; i < P_COUNT; i++)
+		r->p[i].n = 0;
 	return 0;
 }
 
-/* Reserve the next record of pending block i; NULL if the recorder has failed. The record header
+int rec_flush(struct rec *r)
+{
+	int err = flush_pending(r, true);
+
+	if (err < 0)
+		return err;
+	recw_wait(r->w);
+	return check(r);
+}
+
+/* Reserve the next record of pending block i; NULL (and *err) if the recorder has failed or the
+ * full block cannot be handed to the writer (-ENOBUFS: the record is refused). The record header
  * (type, sensor, len) is filled in, the rest zeroed. */
-static uint8_t *reserve(struct rec *r, int i, uint8_t sensor_id, int64_t t_ns)
+static uint8_t *reserve(struct rec *r, int i, uint8_t sensor_id, int64_t t_ns, int *err)
 {
 	struct pending *p = &r->p[i];
 	uint8_t *rec;
 
-	if (r->err)
+	*err = check(r);
+	if (*err)
 		return NULL;
-	if (p->n == pending_spec[i].cap && rec_flush(r) < 0)
-		return NULL;
+	if (p->n == pending_spec[i].cap) {
+		*err = flush_pending(r, false);
+		if (*err < 0)
+			return NULL;
+	}
 	if (p->n == 0)
 		p->first_ns = t_ns;
 	rec = p->buf + REC_BLOCK_HEADER_LEN + (size_t)p->n * pending_spec[i].len;
@@ -269,21 +331,25 @@ static uint8_t *reserve(struct rec *r, int i, uint8_t sensor_id, int64_t t_ns)
 	return rec;
 }
 
-/* A block that just became full is flushed at once (with all the others). */
+/* A block that just became full is flushed at once (with all the others). The record is
+ * stored either way: a full queue only leaves the block pending (the next record retries). */
 static int after_append(struct rec *r, int i)
 {
+	int err = 0;
+
 	if (r->p[i].n == pending_spec[i].cap)
-		return rec_flush(r);
-	return 0;
+		err = flush_pending(r, false);
+	return err == -ENOBUFS ? 0 : err;
 }
 
 int rec_sample(struct rec *r, uint8_t sensor_id, uint32_t seq, int64_t t_mono_ns,
 	       const int16_t raw[3], uint16_t flags)
 {
-	uint8_t *p = reserve(r, P_SAMPLE, sensor_id, t_mono_ns);
+	int err;
+	uint8_t *p = reserve(r, P_SAMPLE, sensor_id, t_mono_ns, &err);
 
 	if (!p)
-		return r->err;
+		return err;
 	put_u32(p + 4, seq);
 	put_i64(p + 8, t_mono_ns);
 	for (int i = 0; i < 3; i++)
@@ -293,26 +359,29 @@ int rec_sample(struct rec *r, uint8_t sensor_id, uint32_t seq, int64_t t_mono_ns
 }
 
 int rec_gap(struct rec *r, uint8_t sensor_id, uint32_t count, int64_t t_start_ns, int64_t t_end_ns,
-	    uint32_t seq_first, uint16_t reason)
+	    uint32_t seq_first, uint16_t reason, uint16_t flags)
 {
-	uint8_t *p = reserve(r, P_GAP, sensor_id, t_end_ns);
+	int err;
+	uint8_t *p = reserve(r, P_GAP, sensor_id, t_end_ns, &err);
 
 	if (!p)
-		return r->err;
+		return err;
 	put_u32(p + 4, count);
 	put_i64(p + 8, t_start_ns);
 	put_i64(p + 16, t_end_ns);
 	put_u32(p + 24, seq_first);
 	put_u16(p + 28, reason);
+	put_u16(p + 30, flags);
 	return after_append(r, P_GAP);
 }
 
 int rec_temp(struct rec *r, uint8_t sensor_id, int16_t raw, int64_t t_mono_ns)
 {
-	uint8_t *p = reserve(r, P_TEMP, sensor_id, t_mono_ns);
+	int err;
+	uint8_t *p = reserve(r, P_TEMP, sensor_id, t_mono_ns, &err);
 
 	if (!p)
-		return r->err;
+		return err;
 	put_u16(p + 4, (uint16_t)raw);
 	put_i64(p + 8, t_mono_ns);
 	return after_append(r, P_TEMP);
@@ -320,33 +389,55 @@ int rec_temp(struct rec *r, uint8_t sensor_id, int16_t raw, int64_t t_mono_ns)
 
 int rec_event(struct rec *r, uint8_t sensor_id, uint16_t code, int64_t t_mono_ns, const char *text)
 {
-	uint8_t *p = reserve(r, P_EVENT, sensor_id, t_mono_ns);
+	int err;
+	uint8_t *p = reserve(r, P_EVENT, sensor_id, t_mono_ns, &err);
 
 	if (!p)
-		return r->err;
+		return err;
 	put_u16(p + 4, code);
 	put_i64(p + 8, t_mono_ns);
 	put_str(p + 16, 48, text);
 	return after_append(r, P_EVENT);
 }
 
+int rec_drain(struct rec *r, uint8_t sensor_id, uint32_t seq_first, uint16_t n_samples,
+	      uint8_t fifo_count, uint8_t flags, int64_t t_read_start_ns, int64_t t_read_end_ns,
+	      int64_t t_edge_ns)
+{
+	int err;
+	uint8_t *p = reserve(r, P_DRAIN, sensor_id, t_read_end_ns, &err);
+
+	if (!p)
+		return err;
+	put_u32(p + 4, seq_first);
+	put_u16(p + 8, n_samples);
+	p[10] = fifo_count;
+	p[11] = flags;
+	put_u32(p + 12, 0);
+	put_i64(p + 16, t_read_start_ns);
+	put_i64(p + 24, t_read_end_ns);
+	put_i64(p + 32, t_edge_ns);
+	return after_append(r, P_DRAIN);
+}
+
 int rec_tick(struct rec *r, int64_t now_ns)
 {
 	int err;
 
-	if (r->err)
+	if (check(r))
 		return r->err;
 	for (int i = 0; i < P_COUNT; i++) {
 		if (r->p[i].n && now_ns - r->p[i].first_ns >= REC_FLUSH_INTERVAL_NS) {
-			err = rec_flush(r);
-			if (err < 0)
+			err = flush_pending(r, false);
+			if (err < 0 && err != -ENOBUFS) /* a full queue: try again next tick */
 				return err;
 			break;
 		}
 	}
-	if (r->dirty && now_ns - r->last_fsync_ns >= REC_FSYNC_INTERVAL_NS) {
+	if (r->dirty && now_ns - r->last_fsync_ns >= r->fsync_interval_ns) {
 		r->last_fsync_ns = now_ns;
-		err = do_fsync(r);
+		r->dirty = false;
+		err = recw_fsync(r->w);
 		if (err < 0)
 			return fail(r, err);
 	}
@@ -359,16 +450,41 @@ static void rec_free(struct rec *r)
 {
 	for (int i = 0; i < P_COUNT; i++)
 		free(r->p[i].buf);
+	free(r->hdr);
 	free(r->path);
 	free(r);
 }
 
-struct rec *rec_open_fd(int fd, const char *path, const struct rec_header *h, int *err)
+/* What the reader would refuse (format.md §2 rule 8) is refused here too. */
+static bool header_valid(const struct rec_header *h)
 {
+	if (h->n_sensors < 1 || h->n_sensors > REC_MAX_SENSORS || !h->sensors)
+		return false;
+	for (unsigned int i = 0; i < h->n_sensors; i++)
+		if (h->sensors[i].poll_period_ns < 0 || h->sensors[i].ts_error_bound_ns < 0)
+			return false;
+	return true;
+}
+
+/* Create path for a new segment: never overwrite, never follow a link planted at the name;
+ * 0640: the data are for the recording user and its group. */
+static int create_file(const char *path)
+{
+	int fd = open(path, O_WRONLY | O_CREAT | O_EXCL | O_NOFOLLOW | O_CLOEXEC, 0640);
+
+	return fd < 0 ? -errno : fd;
+}
+
+struct rec *rec_open_fd(int fd, const char *path, const struct rec_header *h,
+			const struct rec_opts *o, int *err)
+{
+	static const struct rec_opts defaults;
 	struct rec *r;
 	int e;
 
-	if (h->n_sensors < 1 || h->n_sensors > REC_MAX_SENSORS) {
+	if (!o)
+		o = &defaults;
+	if (!header_valid(h)) {
 		close(fd);
 		*err = -EINVAL;
 		return NULL;
@@ -379,9 +495,9 @@ struct rec *rec_open_fd(int fd, const char *path, const struct rec_header *h, in
 		*err = -ENOMEM;
 		return NULL;
 	}
-	r->fd = fd;
 	r->n_sensors = h->n_sensors;
 	r->last_fsync_ns = h->t0_mono_ns;
+	r->fsync_interval_ns = o->fsync_interval_ns > 0 ? o->fsync_interval_ns : REC_FSYNC_INTERVAL_NS;
 	r->path = strdup(path ? path : "");
 	e = r->path ? 0 : -ENOMEM;
 	for (int i = 0; i < P_COUNT && !e; i++) {
@@ -390,9 +506,26 @@ struct rec *rec_open_fd(int fd, const char *path, const struct rec_header *h, in
 			e = -ENOMEM;
 	}
 	if (!e)
-		e = write_header(r, h);
+		e = encode_header(r, h);
 	if (e < 0) {
 		close(fd);
+		rec_free(r);
+		*err = e;
+		return NULL;
+	}
+	set_segment(r, h->file_id, h->recording_id, h->segment_index);
+	r->w = recw_open(fd, !o->no_thread, o->queue_bytes ? o->queue_bytes : REC_QUEUE_BYTES, &e);
+	if (r->w) {
+		const uint8_t *hb = r->hdr;
+
+		/* Waited for: a header that cannot be written is an open failure. */
+		e = emit(r, &hb, &r->hdr_len, 1, 0, false);
+		if (!e)
+			e = recw_wait(r->w);
+	}
+	if (e < 0) {
+		if (r->w)
+			recw_close(r->w);
 		rec_free(r);
 		*err = e;
 		return NULL;
@@ -401,59 +534,106 @@ struct rec *rec_open_fd(int fd, const char *path, const struct rec_header *h, in
 	return r;
 }
 
-struct rec *rec_open(const char *path, const struct rec_header *h, int *err)
+struct rec *rec_open(const char *path, const struct rec_header *h, const struct rec_opts *o,
+		     int *err)
 {
-	/* Never overwrite, never follow a link planted at the name; 0640: the data are for the
-	 * recording user and its group. */
-	int fd = open(path, O_WRONLY | O_CREAT | O_EXCL | O_NOFOLLOW | O_CLOEXEC, 0640);
+	int fd = create_file(path);
 	struct rec *r;
 
 	if (fd < 0) {
-		*err = -errno;
+		*err = fd;
 		return NULL;
 	}
-	r = rec_open_fd(fd, path, h, err);
+	r = rec_open_fd(fd, path, h, o, err);
 	if (!r)
 		unlink(path); /* no header, no file: a 0-byte file would block the next start */
 	return r;
 }
 
-int rec_close(struct rec *r, const struct rec_end *ends, uint16_t stop_reason, int64_t now_ns)
+/* The END block (one record per sensor), handed to the writer. */
+static int write_end(struct rec *r, const struct rec_end *ends, uint16_t stop_reason,
+		     int64_t now_ns)
 {
 	size_t len = REC_BLOCK_HEADER_LEN + (size_t)r->n_sensors * REC_LEN_END;
-	uint8_t *b;
-	int err = r->err;
+	const uint8_t *cb;
+	uint8_t *b = calloc(1, len);
+	int err;
 
-	if (!err)
-		err = rec_flush(r);
-	if (!err && ends) {
-		b = calloc(1, len);
-		if (!b) {
-			err = -ENOMEM;
-		} else {
-			for (unsigned int i = 0; i < r->n_sensors; i++) {
-				uint8_t *p = b + REC_BLOCK_HEADER_LEN + i * REC_LEN_END;
+	if (!b)
+		return -ENOMEM;
+	for (unsigned int i = 0; i < r->n_sensors; i++) {
+		uint8_t *p = b + REC_BLOCK_HEADER_LEN + i * REC_LEN_END;
 
-				p[0] = REC_TYPE_END;
-				p[1] = (uint8_t)i;
-				put_u16(p + 2, REC_LEN_END);
-				put_u32(p + 4, ends[i].recorded);
-				put_u32(p + 8, ends[i].lost);
-				put_u32(p + 12, ends[i].read_errors);
-				put_i64(p + 16, now_ns);
-				put_u32(p + 24, ends[i].retries);
-				put_u16(p + 28, stop_reason);
-			}
-			err = write_block(r, b, REC_TYPE_END, REC_LEN_END, r->n_sensors);
-			free(b);
-		}
+		p[0] = REC_TYPE_END;
+		p[1] = (uint8_t)i;
+		put_u16(p + 2, REC_LEN_END);
+		put_u32(p + 4, ends[i].recorded);
+		put_u32(p + 8, ends[i].lost);
+		put_u32(p + 12, ends[i].read_errors);
+		put_i64(p + 16, now_ns);
+		put_u32(p + 24, ends[i].retries);
+		put_u16(p + 28, stop_reason);
 	}
+	len = seal_block(r, b, r->block_seq, REC_TYPE_END, REC_LEN_END, r->n_sensors);
+	cb = b;
+	err = emit(r, &cb, &len, 1, 1, true);
+	free(b);
+	return err;
+}
+
+int rec_close(struct rec *r, const struct rec_end *ends, uint16_t stop_reason, int64_t now_ns)
+{
+	int err = flush_pending(r, true), cerr;
+
+	if (!err && ends)
+		err = write_end(r, ends, stop_reason, now_ns);
 	if (!err && r->dirty)
-		err = do_fsync(r);
-	if (close(r->fd) < 0 && !err)
-		err = -errno;
+		err = recw_fsync(r->w);
+	cerr = recw_close(r->w); /* joins the thread: its first error, else close()'s */
+	if (!err)
+		err = cerr;
 	rec_free(r);
 	return err;
+}
+
+int rec_rotate(struct rec *r, const char *path, uint64_t new_file_id, const struct rec_end *ends,
+	       int64_t now_ns)
+{
+	const uint8_t *hb;
+	char *np;
+	int fd, err;
+
+	if (!ends || !path)
+		return -EINVAL;
+	if (check(r))
+		return r->err;
+	np = strdup(path);
+	if (!np)
+		return -ENOMEM;
+	fd = create_file(path);
+	if (fd < 0) {
+		free(np);
+		return fd;
+	}
+	err = flush_pending(r, true);
+	if (!err)
+		err = write_end(r, ends, REC_STOP_ROTATED, now_ns);
+	if (!err)
+		err = recw_switch(r->w, fd); /* fsync and close the old file (in the thread) */
+	else
+		close(fd);
+	if (err < 0) {
+		unlink(path);
+		free(np);
+		return fail(r, err);
+	}
+	set_segment(r, new_file_id, get_u64(r->hdr + ext_offset(r->n_sensors) + 8),
+		    get_u32(r->hdr + ext_offset(r->n_sensors) + 16) + 1);
+	free(r->path);
+	r->path = np;
+	hb = r->hdr;
+	r->last_fsync_ns = now_ns;
+	return emit(r, &hb, &r->hdr_len, 1, 0, true);
 }
 
 const char *rec_path(const struct rec *r)
@@ -463,10 +643,15 @@ const char *rec_path(const struct rec *r)
 
 int rec_error(const struct rec *r)
 {
-	return r->err;
+	return r->err ? r->err : recw_error(r->w);
 }
 
 uint32_t rec_blocks_written(const struct rec *r)
 {
 	return r->block_seq;
+}
+
+uint64_t rec_bytes_written(const struct rec *r)
+{
+	return r->bytes;
 }

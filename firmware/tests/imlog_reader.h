@@ -1,4 +1,4 @@
-/* imlog_reader.h - a small, independent parser of imulog v1.0 recordings for the C tests
+/* imlog_reader.h - a small, independent parser of imulog v1.0/1.1 recordings for the C tests
  * (header-only). It shares no code with recorder.c: its own bitwise CRC and LE decoding, written
  * from docs/format.md. It checks every structural rule and records the blocks it finds. */
 #ifndef IMULOG_TEST_IMLOG_READER_H
@@ -9,7 +9,7 @@
 #include <stdlib.h>
 #include <string.h>
 
-#define RD_MAX_BLOCKS 256
+#define RD_MAX_BLOCKS 2048
 
 struct rd_block {
 	size_t offset;        /* of the sync */
@@ -23,7 +23,9 @@ struct rd_file {
 	uint8_t *data;
 	size_t size;
 	uint32_t header_len;
-	uint16_t n_sensors, desc_len;
+	uint16_t n_sensors, desc_len, minor;
+	uint64_t file_id, recording_id; /* 1.1 header extension (0 in 1.0) */
+	uint32_t segment_index;
 	struct rd_block blocks[RD_MAX_BLOCKS];
 	int n_blocks;
 	size_t tail;          /* bytes after the last complete block */
@@ -63,46 +65,50 @@ static inline int rd_fail(struct rd_file *f, const char *msg, size_t off)
 	return -1;
 }
 
-/* 0 if the whole file is well formed (a torn tail is reported in f->tail, not as an error). */
-static inline int rd_parse(struct rd_file *f, const char *path)
+static inline uint64_t rd_u64(const uint8_t *p) { return (uint64_t)rd_u32(p) | (uint64_t)rd_u32(p + 4) << 32; }
+
+/* Parse the recording in data[0, size) (f takes ownership of data, a malloc'd buffer).
+ * 0 if the whole file is well formed (a torn tail is reported in f->tail, not as an error). */
+static inline int rd_parse_data(struct rd_file *f, uint8_t *data, size_t size)
 {
 	static const uint8_t magic[8] = { 0x89, 'I', 'M', 'U', 'L', 'O', 'G', 0x0A };
 	static const uint8_t sync[8] = { 0xA5, 0x5A, 'I', 'M', 'B', 'L', 'K', 0x0D };
-	FILE *fp = fopen(path, "rb");
-	size_t off;
-	long sz;
+	size_t off, ext;
+	uint32_t tag;
 
 	memset(f, 0, sizeof(*f));
-	if (!fp)
-		return rd_fail(f, "cannot open", 0);
-	fseek(fp, 0, SEEK_END);
-	sz = ftell(fp);
-	fseek(fp, 0, SEEK_SET);
-	f->size = (size_t)sz;
-	f->data = malloc(f->size ? f->size : 1);
-	if (fread(f->data, 1, f->size, fp) != f->size) {
-		fclose(fp);
-		return rd_fail(f, "short read", 0);
-	}
-	fclose(fp);
+	f->data = data;
+	f->size = size;
 	if (f->size < 148 || memcmp(f->data, magic, 8))
 		return rd_fail(f, "bad magic", 0);
-	if (rd_u16(f->data + 8) != 1 || rd_u16(f->data + 10) != 0)
+	f->minor = rd_u16(f->data + 10);
+	if (rd_u16(f->data + 8) != 1 || f->minor > 1)
 		return rd_fail(f, "bad version", 8);
 	f->header_len = rd_u32(f->data + 12);
 	f->n_sensors = rd_u16(f->data + 136);
 	f->desc_len = rd_u16(f->data + 138);
+	ext = 144 + (size_t)f->n_sensors * f->desc_len + (f->minor ? 24 : 0);
 	if (f->header_len % 8 || f->header_len > f->size || f->header_len > 65536 ||
-	    f->header_len < 144u + (uint32_t)f->n_sensors * f->desc_len + 4 || f->desc_len < 128 ||
+	    f->header_len < ext + 4 || f->desc_len < (f->minor ? 152 : 128) ||
 	    f->n_sensors < 1 || f->n_sensors > 16)
 		return rd_fail(f, "bad header_len", 12);
 	if (rd_u32(f->data + 16) || rd_u32(f->data + 20) || rd_u32(f->data + 140))
 		return rd_fail(f, "flags/reserved not 0", 16);
 	if (rd_crc(f->data, f->header_len - 4, 0) != rd_u32(f->data + f->header_len - 4))
 		return rd_fail(f, "bad header crc", f->header_len - 4);
-	for (size_t i = 144 + (size_t)f->n_sensors * f->desc_len; i < f->header_len - 4; i++)
+	for (size_t i = ext; i < f->header_len - 4; i++)
 		if (f->data[i])
 			return rd_fail(f, "header padding not 0", i);
+	if (f->minor) {
+		const uint8_t *x = f->data + ext - 24;
+
+		f->file_id = rd_u64(x);
+		f->recording_id = rd_u64(x + 8);
+		f->segment_index = rd_u32(x + 16);
+		if (rd_u32(x + 20))
+			return rd_fail(f, "header extension reserved not 0", ext - 4);
+	}
+	tag = (uint32_t)f->file_id;
 
 	off = f->header_len;
 	while (off < f->size) {
@@ -121,8 +127,10 @@ static inline int rd_parse(struct rd_file *f, const char *path)
 		len = rd_u16(b + 14);
 		n = rd_u32(b + 16);
 		plen = rd_u32(b + 20);
-		if (len < 4 || len % 4 || n < 1 || plen != n * len || plen > 1048576 || rd_u32(b + 24))
+		if (len < 4 || len % 4 || n < 1 || plen != n * len || plen > 1048576)
 			return rd_fail(f, "inconsistent block header", off);
+		if (rd_u32(b + 24) != tag)
+			return rd_fail(f, "block file_tag is not the file's", off);
 		if (f->size - off - 32 < plen) {
 			f->tail = f->size - off;
 			break;
@@ -147,6 +155,29 @@ static inline int rd_parse(struct rd_file *f, const char *path)
 		off += 32 + plen;
 	}
 	return 0;
+}
+
+/* rd_parse_data on the contents of a file. */
+static inline int rd_parse(struct rd_file *f, const char *path)
+{
+	FILE *fp = fopen(path, "rb");
+	uint8_t *data;
+	long sz;
+
+	memset(f, 0, sizeof(*f));
+	if (!fp)
+		return rd_fail(f, "cannot open", 0);
+	fseek(fp, 0, SEEK_END);
+	sz = ftell(fp);
+	fseek(fp, 0, SEEK_SET);
+	data = malloc(sz > 0 ? (size_t)sz : 1);
+	if (fread(data, 1, (size_t)sz, fp) != (size_t)sz) {
+		fclose(fp);
+		free(data);
+		return rd_fail(f, "short read", 0);
+	}
+	fclose(fp);
+	return rd_parse_data(f, data, (size_t)sz);
 }
 
 static inline const uint8_t *rd_record(const struct rd_block *b, uint32_t i)

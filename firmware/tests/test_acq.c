@@ -61,7 +61,7 @@ static struct rec *open_rec(struct tmp *t, unsigned int n)
 	struct rec_header h = { .t0_real_ns = 1, .t0_mono_ns = time_mono_ns(), .hostname = "h",
 				.daemon_version = "imulogd test", .n_sensors = n, .sensors = t->s };
 	int err;
-	struct rec *r = rec_open(t->path, &h, &err);
+	struct rec *r = rec_open(t->path, &h, NULL, &err);
 
 	assert_non_null(r);
 	return r;

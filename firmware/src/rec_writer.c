@@ -1,0 +1,305 @@
+/* rec_writer.c - synchronous or threaded output of completed blocks (rec_writer.h). */
+#include "rec_writer.h"
+
+#include <errno.h>
+#include <pthread.h>
+#include <stdatomic.h>
+#include <stdlib.h>
+#include <string.h>
+#include <unistd.h>
+
+enum op { OP_WRITE, OP_FSYNC, OP_SWITCH };
+
+struct entry {
+	struct entry *next;
+	enum op op;
+	int fd;          /* OP_SWITCH: the new fd */
+	size_t len;      /* OP_WRITE: bytes in data */
+	uint8_t data[];
+};
+
+struct rec_writer {
+	int fd;                /* owned by the thread while it runs */
+	bool threaded;
+	_Atomic int err;       /* sticky first error */
+	pthread_t thread;
+	pthread_mutex_t mu;
+	pthread_cond_t more;   /* an entry was queued, or stop */
+	pthread_cond_t idle;   /* the queue became empty and the thread is not busy */
+	struct entry *head, *tail;
+	size_t queued;         /* bytes of queued (and in-flight) OP_WRITE entries */
+	size_t cap;
+	bool busy;             /* the thread holds an entry */
+	bool stop;
+};
+
+static int write_all(int fd, const uint8_t *buf, size_t len)
+{
+	while (len) {
+		ssize_t w = write(fd, buf, len);
+
+		if (w < 0) {
+			if (errno == EINTR)
+				continue;
+			return -errno;
+		}
+		if (w == 0)
+			return -EIO;
+		buf += w;
+		len -= (size_t)w;
+	}
+	return 0;
+}
+
+static int sync_fd(int fd)
+{
+	/* EINVAL/EROFS: the output is a pipe or special file that cannot be synced (e.g.
+	 * /dev/null); there is nothing to make durable, so this is not a failure. */
+	if (fsync(fd) < 0 && errno != EINVAL && errno != EROFS)
+		return -errno;
+	return 0;
+}
+
+static void set_err(struct rec_writer *w, int err)
+{
+	int zero = 0;
+
+	if (err)
+		atomic_compare_exchange_strong(&w->err, &zero, err);
+}
+
+/* One operation, in whichever thread writes. After an error only fd switches are done (so the
+ * right fd is closed at the end). */
+static void run_op(struct rec_writer *w, const struct entry *e)
+{
+	int failed = atomic_load(&w->err);
+
+	switch (e->op) {
+	case OP_WRITE:
+		if (!failed)
+			set_err(w, write_all(w->fd, e->data, e->len));
+		break;
+	case OP_FSYNC:
+		if (!failed)
+			set_err(w, sync_fd(w->fd));
+		break;
+	case OP_SWITCH:
+		if (!failed)
+			set_err(w, sync_fd(w->fd));
+		if (close(w->fd) < 0)
+			set_err(w, -errno);
+		w->fd = e->fd;
+		break;
+	}
+}
+
+static void *writer_main(void *arg)
+{
+	struct rec_writer *w = arg;
+
+	pthread_mutex_lock(&w->mu);
+	for (;;) {
+		struct entry *e;
+
+		while (!w->head && !w->stop)
+			pthread_cond_wait(&w->more, &w->mu);
+		e = w->head;
+		if (!e)
+			break; /* stop, and nothing left */
+		w->head = e->next;
+		if (!w->head)
+			w->tail = NULL;
+		w->busy = true;
+		pthread_mutex_unlock(&w->mu);
+		run_op(w, e);
+		pthread_mutex_lock(&w->mu);
+		if (e->op == OP_WRITE)
+			w->queued -= e->len;
+		free(e);
+		w->busy = false;
+		if (!w->head)
+			pthread_cond_broadcast(&w->idle);
+	}
+	pthread_mutex_unlock(&w->mu);
+	return NULL;
+}
+
+struct rec_writer *recw_open(int fd, bool threaded, size_t queue_bytes, int *err)
+{
+	struct rec_writer *w = calloc(1, sizeof(*w));
+	int e;
+
+	if (!w) {
+		close(fd);
+		*err = -ENOMEM;
+		return NULL;
+	}
+	w->fd = fd;
+	w->cap = queue_bytes;
+	atomic_init(&w->err, 0);
+	if (threaded) {
+		pthread_mutex_init(&w->mu, NULL);
+		pthread_cond_init(&w->more, NULL);
+		pthread_cond_init(&w->idle, NULL);
+		e = pthread_create(&w->thread, NULL, writer_main, w);
+		if (e) {
+			pthread_cond_destroy(&w->idle);
+			pthread_cond_destroy(&w->more);
+			pthread_mutex_destroy(&w->mu);
+			close(fd);
+			free(w);
+			*err = -e;
+			return NULL;
+		}
+		w->threaded = true;
+	}
+	*err = 0;
+	return w;
+}
+
+int recw_error(const struct rec_writer *w)
+{
+	return atomic_load(&w->err);
+}
+
+static void free_chain(struct entry *e)
+{
+	while (e) {
+		struct entry *n = e->next;
+
+		free(e);
+		e = n;
+	}
+}
+
+/* Queue entries first..last (a linked chain) holding bytes of writes. */
+static int enqueue(struct rec_writer *w, struct entry *first, struct entry *last, size_t bytes)
+{
+	int err;
+
+	pthread_mutex_lock(&w->mu);
+	err = atomic_load(&w->err);
+	if (!err && bytes && (w->head || w->busy) && w->queued + bytes > w->cap)
+		err = -ENOBUFS;
+	if (!err) {
+		if (w->tail)
+			w->tail->next = first;
+		else
+			w->head = first;
+		w->tail = last;
+		w->queued += bytes;
+		pthread_cond_signal(&w->more);
+	}
+	pthread_mutex_unlock(&w->mu);
+	if (err)
+		free_chain(first);
+	return err;
+}
+
+int recw_write(struct rec_writer *w, const uint8_t *const bufs[], const size_t lens[],
+	       unsigned int n)
+{
+	struct entry *first = NULL, *last = NULL;
+	size_t total = 0;
+	int err = recw_error(w);
+
+	if (err)
+		return err;
+	if (!w->threaded) {
+		for (unsigned int i = 0; i < n && !err; i++)
+			err = write_all(w->fd, bufs[i], lens[i]);
+		set_err(w, err);
+		return recw_error(w);
+	}
+	for (unsigned int i = 0; i < n; i++) {
+		struct entry *e = malloc(sizeof(*e) + lens[i]);
+
+		if (!e) {
+			free_chain(first);
+			return -ENOMEM;
+		}
+		*e = (struct entry){ .op = OP_WRITE, .len = lens[i] };
+		memcpy(e->data, bufs[i], lens[i]);
+		if (last)
+			last->next = e;
+		else
+			first = e;
+		last = e;
+		total += lens[i];
+	}
+	return first ? enqueue(w, first, last, total) : 0;
+}
+
+static int queue_op(struct rec_writer *w, enum op op, int fd)
+{
+	struct entry *e = calloc(1, sizeof(*e));
+
+	if (!e)
+		return -ENOMEM;
+	e->op = op;
+	e->fd = fd;
+	return enqueue(w, e, e, 0);
+}
+
+int recw_fsync(struct rec_writer *w)
+{
+	int err = recw_error(w);
+
+	if (err)
+		return err;
+	if (w->threaded)
+		return queue_op(w, OP_FSYNC, -1);
+	set_err(w, sync_fd(w->fd));
+	return recw_error(w);
+}
+
+int recw_switch(struct rec_writer *w, int new_fd)
+{
+	struct entry e = { .op = OP_SWITCH, .fd = new_fd };
+	int err;
+
+	if (!w->threaded) {
+		run_op(w, &e);
+		return recw_error(w);
+	}
+	err = queue_op(w, OP_SWITCH, new_fd);
+	if (err) {
+		/* Not queued (no memory, or a sticky error): do it here once the thread is idle, so
+		 * the switch still happens and the right fd is closed at the end. */
+		recw_wait(w);
+		run_op(w, &e);
+	}
+	return recw_error(w);
+}
+
+int recw_wait(struct rec_writer *w)
+{
+	if (w->threaded) {
+		pthread_mutex_lock(&w->mu);
+		while (w->head || w->busy)
+			pthread_cond_wait(&w->idle, &w->mu);
+		pthread_mutex_unlock(&w->mu);
+	}
+	return recw_error(w);
+}
+
+int recw_close(struct rec_writer *w)
+{
+	int err;
+
+	if (w->threaded) {
+		pthread_mutex_lock(&w->mu);
+		w->stop = true;
+		pthread_cond_signal(&w->more);
+		pthread_mutex_unlock(&w->mu);
+		pthread_join(w->thread, NULL);
+		pthread_cond_destroy(&w->idle);
+		pthread_cond_destroy(&w->more);
+		pthread_mutex_destroy(&w->mu);
+	}
+	if (close(w->fd) < 0)
+		set_err(w, -errno);
+	err = recw_error(w);
+	free(w);
+	return err;
+}
