@@ -59,6 +59,19 @@ def info_report(path: str, max_events: int = 1000) -> dict[str, Any]:
             end_d["stop_reason_name"] = F.code_name(F.STOP_REASONS, end["stop_reason"])
             end_d["matches_counted"] = end["recorded"] == n and end["lost"] == lost
         d = sensor_dict(s)
+        if h.version_minor >= 1:  # the 1.1 descriptor facts (1.0 outputs stay as they were)
+            dr = rec.drains(s)
+            d.update({
+                "acq_mode": s.acq_mode_name,
+                "fifo_watermark": s.fifo_watermark,
+                "int_wired": s.int_wired,
+                "poll_period_ns": s.poll_period_ns,
+                "ts_error_bound_ns": s.ts_error_bound_ns,
+                "drains": {"count": len(dr),
+                           "overflows": int(np.count_nonzero(dr["flags"]
+                                                             & F.DRAIN_FLAG_OVERFLOW))},
+                "gaps_estimated": int(np.count_nonzero(g["flags"] & F.GAP_FLAG_ESTIMATED)),
+            })
         d.update({
             "samples": n,
             "lost": lost,
@@ -72,9 +85,13 @@ def info_report(path: str, max_events: int = 1000) -> dict[str, Any]:
             "end": end_d,
         })
         sensors.append(d)
+    ids = ({} if h.file_id is None else
+           {"file_id": f"{h.file_id:016x}", "recording_id": f"{h.recording_id:016x}",
+            "segment_index": h.segment_index, "foreign_blocks": rec.foreign_blocks})
     return {
         "file": path,
         "format_version": f"{h.version_major}.{h.version_minor}",
+        **ids,
         "header_len": h.header_len,
         "compat_flags": h.compat_flags,
         "hostname": h.hostname,
@@ -118,6 +135,9 @@ def print_info(r: dict[str, Any]) -> None:
     p(f"host:            {e_(r['hostname'])}")
     p(f"daemon:          {e_(r['daemon_version'])}")
     p(f"start (UTC):     {r['start_time_utc']}")
+    if "file_id" in r:
+        p(f"recording:       {r['recording_id']}  segment {r['segment_index']}  "
+          f"file {r['file_id']}")
     p(f"duration:        {fmt(r['duration_s'], '.3f')} s")
     for s in r["sensors"]:
         unit = e_(s["unit"])
@@ -126,6 +146,11 @@ def print_info(r: dict[str, Any]) -> None:
         p(f"  ODR {s['odr_hz']:g} Hz  range {e_(s['range_label'])} (±{s['full_scale']:.6g} "
           f"{unit})  oversampling {e_(s['oversampling'])}  scale {s['scale']:.9g} "
           f"{unit}/count  axes {e_(s['axis_order'])} {s['axis_sign']}")
+        if "acq_mode" in s:
+            p(f"  acquisition {s['acq_mode']}  FIFO watermark {s['fifo_watermark']}  INT "
+              f"{'wired' if s['int_wired'] else 'none'}  poll period {s['poll_period_ns']} ns  "
+              f"timestamp bound {s['ts_error_bound_ns']} ns  drains {s['drains']['count']} "
+              f"({s['drains']['overflows']} overflowed)")
         p(f"  samples {s['samples']}  duration {fmt(s['duration_s'], '.3f')} s  "
           f"lost {s['lost']}")
         g = s["gaps"]
@@ -148,6 +173,8 @@ def print_info(r: dict[str, Any]) -> None:
               f"{e['read_errors']} retries {e['retries']} stop {e['stop_reason_name']} "
               f"({ok} counted)")
     d = r["damage"]
+    if r.get("foreign_blocks"):
+        p(f"foreign blocks {r['foreign_blocks']} (another recording's, skipped)")
     p(f"blocks {d['blocks']}  damaged {d['damaged_blocks']}  unknown {d['unknown_blocks']}  "
       f"torn tail {d['torn_tail_bytes']} bytes  closed cleanly: "
       f"{'yes' if d['closed_cleanly'] else 'no'}")

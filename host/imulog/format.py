@@ -1,4 +1,4 @@
-"""Constants and little-endian record layouts of the imulog recording format v1.0.
+"""Constants and little-endian record layouts of the imulog recording format v1.1 (and 1.0).
 
 Everything byte-level about ``docs/format.md`` lives here: magic and sync markers, header and
 descriptor layouts, record type codes, structured numpy dtypes mirroring the records, and the names
@@ -19,7 +19,7 @@ SYNC = b"\xa5\x5aIMBLK\r"
 #: Major version this reader understands.
 VERSION_MAJOR = 1
 #: Minor version this reader was written for (any minor of a known major is accepted).
-VERSION_MINOR = 0
+VERSION_MINOR = 1
 #: Incompatible-feature bits this reader understands (none in 1.0).
 KNOWN_INCOMPAT_FLAGS = 0
 
@@ -29,6 +29,10 @@ HEADER_FIXED_LEN = 144
 HEADER_MAX_LEN = 65536
 #: Minimum sensor descriptor length in version 1, bytes.
 SENSOR_DESC_MIN_LEN = 128
+#: Descriptor length that holds the 1.1 fields (format.md §1.1), bytes.
+SENSOR_DESC_V11_LEN = 152
+#: Length of the 1.1 header extension after the descriptors (format.md §1.2), bytes.
+HEADER_EXT_LEN = 24
 #: Maximum number of sensors.
 MAX_SENSORS = 16
 #: Largest ``odr_hz`` a reader accepts, Hz (reader rules in format.md; MEMS IMUs run at most a
@@ -46,6 +50,7 @@ REC_GAP = 2
 REC_TEMP = 3
 REC_END = 4
 REC_EVENT = 5
+REC_DRAIN = 6
 
 #: No sensor (``sensor_id`` of records not tied to a sensor).
 SENSOR_NONE = 0xFF
@@ -73,7 +78,22 @@ GAP_REASONS = {
     4: "CHIP_RESET",
     5: "WRITER_BACKLOG",
     6: "HOST_STALL",
+    7: "UNPLUG",
 }
+
+# GAP flags (1.1, format.md §3.2).
+GAP_FLAG_ESTIMATED = 1 << 0
+
+# DRAIN flags (format.md §3.6).
+DRAIN_FLAG_OVERFLOW = 1 << 0
+DRAIN_FLAG_EDGE = 1 << 1
+
+# Acquisition modes of a 1.1 sensor descriptor (format.md §1.1).
+ACQ_UNKNOWN = 0
+ACQ_TIMER = 1
+ACQ_DRDY = 2
+ACQ_FIFO = 3
+ACQ_MODES = {ACQ_UNKNOWN: "unknown", ACQ_TIMER: "timer", ACQ_DRDY: "drdy", ACQ_FIFO: "fifo"}
 
 #: END stop reasons (format.md §3.4).
 STOP_REASONS = {
@@ -82,7 +102,11 @@ STOP_REASONS = {
     2: "SIGTERM",
     3: "io_error",
     4: "chip_error",
+    5: "ROTATED",
 }
+
+#: END stop reason of a segment followed by the next one (format.md §3.4).
+STOP_ROTATED = 5
 
 #: EVENT codes (format.md §3.5).
 EVENT_CODES = {
@@ -91,6 +115,9 @@ EVENT_CODES = {
     3: "READ_ERROR",
     4: "CHIP_REINIT",
     5: "WRITE_ERROR",
+    6: "CHIP_LOST",
+    7: "ROTATE",
+    8: "STATUS",
 }
 
 
@@ -152,6 +179,22 @@ SENSOR_DESC_DTYPE = np.dtype(
     ]
 )
 
+#: The 1.1 part of a sensor descriptor (format.md §1.1, offsets 128..151).
+SENSOR_DESC_V11_DTYPE = np.dtype(
+    {
+        "names": ["acq_mode", "fifo_watermark", "int_wired", "poll_period_ns",
+                  "ts_error_bound_ns"],
+        "formats": ["u1", "u1", "u1", "<i8", "<i8"],
+        "offsets": [128, 129, 130, 136, 144],
+        "itemsize": SENSOR_DESC_V11_LEN,
+    }
+)
+
+#: The 1.1 header extension (format.md §1.2), 24 bytes right after the descriptors.
+HEADER_EXT_DTYPE = np.dtype(
+    [("file_id", "<u8"), ("recording_id", "<u8"), ("segment_index", "<u4"), ("reserved", "<u4")]
+)
+
 #: Block header (format.md §2), 32 bytes.
 BLOCK_HEADER_DTYPE = np.dtype(
     [
@@ -161,7 +204,7 @@ BLOCK_HEADER_DTYPE = np.dtype(
         ("record_len", "<u2"),
         ("n_records", "<u4"),
         ("payload_len", "<u4"),
-        ("reserved", "<u4"),
+        ("file_tag", "<u4"),
         ("crc", "<u4"),
     ]
 )
@@ -181,7 +224,7 @@ GAP_DTYPE = np.dtype(
         ("t_end_ns", "<i8"),
         ("seq_first", "<u4"),
         ("reason", "<u2"),
-        ("reserved", "<u2"),
+        ("flags", "<u2"),
     ]
 )
 #: TEMP record (format.md §3.3), 16 bytes.
@@ -212,6 +255,21 @@ EVENT_DTYPE = np.dtype(
     ]
 )
 
+#: DRAIN record (format.md §3.6), 40 bytes: one FIFO drain.
+DRAIN_DTYPE = np.dtype(
+    [
+        *_REC_HEAD,
+        ("seq_first", "<u4"),
+        ("n_samples", "<u2"),
+        ("fifo_count", "u1"),
+        ("flags", "u1"),
+        ("reserved", "<u4"),
+        ("t_read_start_ns", "<i8"),
+        ("t_read_end_ns", "<i8"),
+        ("t_edge_ns", "<i8"),
+    ]
+)
+
 #: Known record types: code → (name, dtype). ``dtype.itemsize`` is the known record length.
 RECORD_TYPES: dict[int, tuple[str, np.dtype]] = {
     REC_SAMPLE: ("SAMPLE", SAMPLE_DTYPE),
@@ -219,12 +277,14 @@ RECORD_TYPES: dict[int, tuple[str, np.dtype]] = {
     REC_TEMP: ("TEMP", TEMP_DTYPE),
     REC_END: ("END", END_DTYPE),
     REC_EVENT: ("EVENT", EVENT_DTYPE),
+    REC_DRAIN: ("DRAIN", DRAIN_DTYPE),
 }
 
 assert HEADER_DTYPE.itemsize == HEADER_FIXED_LEN
 assert SENSOR_DESC_DTYPE.itemsize == SENSOR_DESC_MIN_LEN
 assert BLOCK_HEADER_DTYPE.itemsize == BLOCK_HEADER_LEN
-assert [RECORD_TYPES[k][1].itemsize for k in sorted(RECORD_TYPES)] == [24, 32, 16, 32, 64]
+assert HEADER_EXT_DTYPE.itemsize == HEADER_EXT_LEN
+assert [RECORD_TYPES[k][1].itemsize for k in sorted(RECORD_TYPES)] == [24, 32, 16, 32, 64, 40]
 
 
 def decode_str(raw: bytes | np.void) -> str:

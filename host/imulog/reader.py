@@ -1,4 +1,4 @@
-"""Reader for imulog recordings (format v1.0, ``docs/format.md``).
+"""Reader for imulog recordings (format v1.1 and v1.0, ``docs/format.md``).
 
 The file is memory-mapped and untrusted. The constructor finds the blocks (format.md §2, reader
 rules 1-9) with vectorised numpy work over arrays of block offsets: a fast path follows block
@@ -82,6 +82,19 @@ class SensorInfo:
         °C per temperature count.
     config_regs : tuple of (int, int)
         (register, value) pairs as written at start-up, unused pairs removed.
+    acq_mode : int
+        1.1: 0 unknown (and every 1.0 file), 1 timer, 2 drdy, 3 fifo; name in
+        :attr:`acq_mode_name`.
+    fifo_watermark : int
+        1.1: FIFO watermark, samples (0: no FIFO).
+    int_wired : bool
+        1.1: an interrupt line timestamps this sensor.
+    poll_period_ns : int
+        1.1: timer mode: the poll period; FIFO without an INT line: the drain period; event
+        driven: 0. ns.
+    ts_error_bound_ns : int
+        1.1: the writer's bound of ``|t_mono_ns - true sample instant|`` under normal
+        scheduling, ns; 0 = not stated (every 1.0 file).
     """
 
     sensor_id: int
@@ -104,6 +117,16 @@ class SensorInfo:
     has_temp: bool
     temp_scale: float
     config_regs: tuple[tuple[int, int], ...]
+    acq_mode: int = 0
+    fifo_watermark: int = 0
+    int_wired: bool = False
+    poll_period_ns: int = 0
+    ts_error_bound_ns: int = 0
+
+    @property
+    def acq_mode_name(self) -> str:
+        """``unknown``, ``timer``, ``drdy``, ``fifo``, or the number as text."""
+        return F.code_name(F.ACQ_MODES, self.acq_mode)
 
 
 @dataclass(frozen=True)
@@ -124,6 +147,9 @@ class Header:
         Recording host and writer version.
     sensors : tuple of SensorInfo
         Sensor descriptors, indexed by sensor id.
+    file_id, recording_id, segment_index : int or None
+        1.1 (format.md §1.2): random id of this file, id shared by every segment of the
+        recording (the file_id of segment 0), index of this segment (0, 1, ...). None in 1.0.
     """
 
     version_major: int
@@ -136,6 +162,15 @@ class Header:
     hostname: str
     daemon_version: str
     sensors: tuple[SensorInfo, ...]
+    file_id: int | None = None
+    recording_id: int | None = None
+    segment_index: int | None = None
+
+    @property
+    def file_tag(self) -> int:
+        """The ``file_tag`` every block of this file carries: low 32 bits of ``file_id``, 0
+        in 1.0 (not checked)."""
+        return (self.file_id or 0) & 0xFFFFFFFF
 
     @property
     def start_time_utc(self) -> str:
@@ -159,8 +194,11 @@ class Problem:
         File offset of the damaged block (or of the first skipped byte), bytes.
     kind : str
         ``"damaged_block"`` (counted in ``damaged_blocks``), ``"block_seq_jump"`` (blocks missing
-        between two good blocks) or ``"unknown_sensor"`` (records for a sensor id with no
-        descriptor, ignored).
+        between two good blocks), ``"first_blocks_missing"`` (1.1: the first good block's
+        block_seq is not 0), ``"foreign_block"`` (1.1: a run of good blocks whose file_tag is
+        not this file's, skipped; counted in ``foreign_blocks``), ``"unknown_sensor"`` (records
+        for a sensor id with no descriptor, ignored), or, for a segment set,
+        ``"segment_missing"`` / ``"segment_mismatch"`` (see :func:`open_set`).
     reason : str
         One-line description.
     skipped_bytes : int
@@ -282,6 +320,16 @@ _SAMPLE_FIELDS = {"seq": (4, "<u4"), "t_ns": (8, "<i8"), "raw": (16, "(3,)<i2"),
                   "flags": (22, "<u2")}
 
 
+def _descriptor_v11_problem(i: int, d: np.void) -> str | None:
+    """Why the 1.1 fields of descriptor ``i`` are impossible, or None (reader rule 8)."""
+    if int(d["int_wired"]) not in (0, 1):
+        return f"sensor {i}: int_wired = {int(d['int_wired'])} (must be 0 or 1)"
+    for name in ("poll_period_ns", "ts_error_bound_ns"):
+        if int(d[name]) < 0:
+            return f"sensor {i}: {name} = {int(d[name])} (must be >= 0)"
+    return None
+
+
 def _descriptor_problem(i: int, d: np.void) -> str | None:
     """Why descriptor ``i`` cannot be used, or None (format.md §1.1; docs/format.md reader rules).
     """
@@ -380,6 +428,7 @@ class Recording:
         self.damaged_blocks = 0
         self.torn_tail_bytes = 0
         self.unknown_blocks = 0
+        self.foreign_blocks = 0
         self.n_blocks = 0
         self.blocks_by_type: dict[int, int] = {}
         self._last_block_type: int | None = None
@@ -444,11 +493,32 @@ class Recording:
             count=n_s,
             offset=F.HEADER_FIXED_LEN,
         )
+        v11 = (np.frombuffer(self._raw, dtype=_prefix_dtype(F.SENSOR_DESC_V11_DTYPE, dlen),
+                             count=n_s, offset=F.HEADER_FIXED_LEN)
+               if minor >= 1 and dlen >= F.SENSOR_DESC_V11_LEN else None)
+        ext: dict[str, int | None] = {"file_id": None, "recording_id": None,
+                                      "segment_index": None}
+        if minor >= 1:
+            at = F.HEADER_FIXED_LEN + n_s * dlen
+            if at + F.HEADER_EXT_LEN > hlen - 4:
+                raise self._fail(
+                    f"invalid header: version {major}.{minor} but header_len {hlen} leaves no "
+                    f"room for the 1.1 header extension at offset {at}")
+            x = np.frombuffer(self._raw, dtype=F.HEADER_EXT_DTYPE, count=1, offset=at)[0]
+            ext = {k: int(x[k]) for k in ext}
         sensors = []
         for i, d in enumerate(descs):
             why = _descriptor_problem(i, d)
+            if why is None and v11 is not None:
+                why = _descriptor_v11_problem(i, v11[i])
             if why is not None:
                 raise self._fail(f"invalid header: {why}")
+            more = ({} if v11 is None else
+                    {"acq_mode": int(v11[i]["acq_mode"]),
+                     "fifo_watermark": int(v11[i]["fifo_watermark"]),
+                     "int_wired": bool(v11[i]["int_wired"]),
+                     "poll_period_ns": int(v11[i]["poll_period_ns"]),
+                     "ts_error_bound_ns": int(v11[i]["ts_error_bound_ns"])})
             regs = d["config_regs"].reshape(8, 2)
             kind = int(d["kind"])
             sensors.append(
@@ -475,6 +545,7 @@ class Recording:
                     config_regs=tuple(
                         (int(a), int(v)) for a, v in regs if not (a == 0 and v == 0)
                     ),
+                    **more,
                 )
             )
         return Header(
@@ -488,6 +559,7 @@ class Recording:
             hostname=F.decode_str(h["hostname"]),
             daemon_version=F.decode_str(h["daemon_version"]),
             sensors=tuple(sensors),
+            **ext,
         )
 
     # ------------------------------------------------------------ byte access
@@ -808,6 +880,17 @@ class Recording:
         rtype, rlen, nrec = f["record_type"], f["record_len"], f["n_records"]
         bseq = f["block_seq"]
         del f
+        # 1.1: good blocks of another file (file_tag not this file's) are skipped (format.md §2
+        # rule 10); 1.0 files carry 0 there and are not checked.
+        foreign = np.zeros(a_start.size, dtype=bool)
+        if self.header.version_minor >= 1:
+            foreign = self._at("<u4", a_start + 24) != np.uint32(self.header.file_tag)
+        runs = self._foreign_runs(foreign)
+        self.foreign_blocks = int(np.count_nonzero(foreign))
+        own = ~foreign
+        f_start = a_start
+        a_start, a_end, bseq = a_start[own], a_end[own], bseq[own]
+        rtype, rlen, nrec = rtype[own], rlen[own], nrec[own]
         self.n_blocks = int(a_start.size)
         types, counts = np.unique(rtype, return_counts=True)
         self.blocks_by_type = {int(t): int(c) for t, c in zip(types, counts, strict=True)}
@@ -834,9 +917,23 @@ class Recording:
             sel = good & (rtype == t)
             self._blocks[t] = (a_start[sel] + F.BLOCK_HEADER_LEN, nrec[sel], rlen[sel])
         jumps = np.flatnonzero(bseq[1:] != (bseq[:-1] + 1) & 0xFFFFFFFF) + 1
+        # 1.1: the first block of a file has block_seq 0 (rule 11): a jump from "before 0".
+        first_missing = (self.header.version_minor >= 1 and bseq.size > 0 and int(bseq[0]) != 0)
+        if first_missing:
+            jumps = np.concatenate(([0], jumps))
         self._collect_problems(reg_lo, reg_hi, inner, a_start, a_end, bseq, rtype, rlen, jumps,
-                               np.flatnonzero(short), np.flatnonzero(mismatch))
+                               np.flatnonzero(short), np.flatnonzero(mismatch),
+                               (f_start, runs))
         self._check_sensor_ids()
+
+    @staticmethod
+    def _foreign_runs(foreign: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Runs of consecutive foreign blocks: (index of the first, number of blocks)."""
+        if not foreign.any():
+            return np.zeros(0, np.int64), np.zeros(0, np.int64)
+        d = np.diff(np.concatenate(([0], foreign.astype(np.int8), [0])))
+        first, stop = np.flatnonzero(d == 1), np.flatnonzero(d == -1)
+        return first, stop - first
 
     def _check_records(self, blocks: tuple[np.ndarray, np.ndarray, np.ndarray],
                        rtype: int) -> tuple[np.ndarray, np.ndarray]:
@@ -945,15 +1042,17 @@ class Recording:
         return np.repeat((payload - first * rl).astype(it), n) + idx * np.repeat(rl.astype(it), n)
 
     def _collect_problems(self, reg_lo, reg_hi, inner, a_start, a_end, bseq, rtype, rlen,
-                          jumps, short, mismatch) -> None:
+                          jumps, short, mismatch, foreign) -> None:
         """Problems in file order, at most :data:`MAX_PROBLEMS` of them built (the rest counted).
         """
+        f_start, (f_first, f_count) = foreign
         # (offset, order at equal offsets, kind code, index)
         parts = [
             (reg_lo, 1, 0, np.arange(reg_lo.size)),
             (a_start[jumps], 0, 1, jumps),
             (a_start[short], 1, 2, short),
             (a_start[mismatch], 1, 3, mismatch),
+            (f_start[f_first], 1, 4, np.arange(f_first.size)),
         ]
         off = np.concatenate([p[0] for p in parts]).astype(np.int64)
         order = np.concatenate([np.full(p[0].size, p[1]) for p in parts])
@@ -969,10 +1068,25 @@ class Recording:
                     why += (f"; {int(inner[i])} more damaged block header(s) before the next "
                             "good block")
                 self.problems.append(Problem(o, "damaged_block", why, int(reg_hi[i] - o)))
+            elif c == 1 and i == 0:
+                self.problems.append(Problem(
+                    o, "first_blocks_missing",
+                    f"first block(s) missing: the first good block has block_seq {int(bseq[0])}, "
+                    "expected 0"))
             elif c == 1:
                 self.problems.append(Problem(
                     o, "block_seq_jump",
                     f"block_seq {int(bseq[i])}, expected {int(bseq[i - 1] + 1) & 0xFFFFFFFF}"))
+            elif c == 4:
+                j, k = int(f_first[i]), int(f_count[i])
+                last = int(f_start[j + k - 1])
+                end = last + F.BLOCK_HEADER_LEN + int(self._at("<u4", np.array([last + 20]))[0])
+                tag = int(self._at("<u4", np.array([o + 24]))[0])
+                self.problems.append(Problem(
+                    o, "foreign_block",
+                    f"{k} block(s) with file_tag 0x{tag:08x}, not this file's "
+                    f"0x{self.header.file_tag:08x} (another recording's blocks), skipped",
+                    end - o))
             else:
                 tname, known = F.RECORD_TYPES[int(rtype[i])]
                 why = (f"{tname} record_len {int(rlen[i])} < {known.itemsize}" if c == 2
@@ -1192,6 +1306,11 @@ class Recording:
     def gaps(self, sensor: int | str | SensorInfo | None = None) -> np.ndarray:
         """GAP records (structured array, fields of :data:`imulog.format.GAP_DTYPE`)."""
         return self._select(F.REC_GAP, sensor)
+
+    def drains(self, sensor: int | str | SensorInfo | None = None) -> np.ndarray:
+        """DRAIN records (1.1; structured array, fields of :data:`imulog.format.DRAIN_DTYPE`):
+        one per FIFO drain, with the read's start and end times and the edge time (ns)."""
+        return self._select(F.REC_DRAIN, sensor)
 
     def temps(self, sensor: int | str | SensorInfo | None = None) -> np.ndarray:
         """TEMP records (structured array, fields of :data:`imulog.format.TEMP_DTYPE`)."""

@@ -168,11 +168,18 @@ def unit_factor(si_unit: str, unit: str | None) -> tuple[str, float]:
 def timestamp_error_ns(sensor: SensorInfo, flags: np.ndarray) -> float:
     """Half the poll period of a recording's timer-polling timestamps, ns (0: reconstructed).
 
-    Timestamps measured at the read (no sample has TS_RECONSTRUCTED) are timer-polling ones:
-    polls at 2 × ODR, so half a poll period is a quarter of the sample period.
-    :func:`imulog.jitter.fit_rate` uses the structure this implies (a stamp is at most a poll
-    period after its sample when read on time); reconstructed timestamps have no such structure.
+    A 1.1 descriptor states the acquisition mode and the poll period (format.md §1.1): in timer
+    mode the value is half the stated ``poll_period_ns``; in an event-driven mode (drdy, fifo)
+    it is 0. A 1.0 file states neither: timestamps measured at the read (no sample has
+    TS_RECONSTRUCTED) are taken as timer polls at 2 × ODR, so half a poll period is a quarter of
+    the sample period. :func:`imulog.jitter.fit_rate` uses the structure this implies (a stamp
+    is at most a poll period after its sample when read on time); reconstructed timestamps
+    have no such structure.
     """
+    if sensor.acq_mode == F.ACQ_TIMER and sensor.poll_period_ns > 0:
+        return 0.5 * float(sensor.poll_period_ns)
+    if sensor.acq_mode in (F.ACQ_DRDY, F.ACQ_FIFO):
+        return 0.0
     measured = not np.any(flags & F.FLAG_TS_RECONSTRUCTED)
     return 1e9 / (4.0 * sensor.odr_hz) if measured and sensor.odr_hz > 0 else 0.0
 

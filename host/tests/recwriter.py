@@ -1,4 +1,5 @@
-"""A small pure-Python writer of imulog recordings, written from docs/format.md with ``struct``.
+"""A small pure-Python writer of imulog recordings (1.0 and 1.1), written from docs/format.md
+with ``struct``.
 
 It does not use the ``imulog`` package, so reader tests check the reader against an independent
 reading of the format document.
@@ -45,6 +46,12 @@ class Sensor:
         default_factory=lambda: [(0x0D, 0x03), (0x13, 0x0E), (0x14, 0x00), (0x15, 0x00),
                                  (0x09, 0x00)]
     )
+    # 1.1 descriptor fields (format.md §1.1), written when desc_len >= 152
+    acq_mode: int = 1
+    fifo_watermark: int = 0
+    int_wired: int = 0
+    poll_period_ns: int = 2_500_000
+    ts_error_bound_ns: int = 1_300_000
 
     def pack(self, sensor_id: int, desc_len: int = 128) -> bytes:
         regs = b"".join(bytes(p) for p in self.config_regs).ljust(16, b"\x00")
@@ -60,6 +67,9 @@ class Sensor:
             + regs
         )
         assert len(b) == 128
+        if desc_len >= 152:
+            b += struct.pack("<BBB5xqq", self.acq_mode, self.fifo_watermark, self.int_wired,
+                             self.poll_period_ns, self.ts_error_bound_ns)
         return b.ljust(desc_len, b"\x00")
 
 
@@ -73,11 +83,19 @@ ACCEL = Sensor(kind=2, who_am_i=0x1A, chip="MMA8451Q", i2c_addr=0x1D, raw_bits=1
 def header(sensors: list[Sensor], *, major: int = 1, minor: int = 0, incompat: int = 0,
            compat: int = 0, t0_real_ns: int = 1_700_000_000_123_456_789,
            t0_mono_ns: int = 5_000_000_000, hostname: str = "benchpi",
-           daemon_version: str = "imulogd 0.1.0", desc_len: int = 128,
-           extra_pad: int = 0) -> bytes:
-    """The file header with its CRC."""
+           daemon_version: str = "imulogd 0.1.0", desc_len: int | None = None,
+           extra_pad: int = 0, file_id: int = 0x0123456789ABCDEF,
+           recording_id: int | None = None, segment_index: int = 0) -> bytes:
+    """The file header with its CRC; minor >= 1 writes the 1.1 layout (descriptors of 152
+    bytes by default, the header extension after them)."""
     n = len(sensors)
-    hlen = 144 + n * desc_len + 4
+    if desc_len is None:
+        desc_len = 152 if minor >= 1 else 128
+    ext = b""
+    if minor >= 1:
+        rid = file_id if recording_id is None else recording_id
+        ext = struct.pack("<QQII", file_id, rid, segment_index, 0)
+    hlen = 144 + n * desc_len + len(ext) + 4
     hlen = (hlen + 7) // 8 * 8 + extra_pad
     fixed = (
         MAGIC
@@ -87,17 +105,18 @@ def header(sensors: list[Sensor], *, major: int = 1, minor: int = 0, incompat: i
         + struct.pack("<HHI", n, desc_len, 0)
     )
     assert len(fixed) == 144
-    body = fixed + b"".join(s.pack(i, desc_len) for i, s in enumerate(sensors))
+    body = fixed + b"".join(s.pack(i, desc_len) for i, s in enumerate(sensors)) + ext
     body = body.ljust(hlen - 4, b"\x00")
     return body + struct.pack("<I", zlib.crc32(body))
 
 
-def block(block_seq: int, record_type: int, records: list[bytes]) -> bytes:
+def block(block_seq: int, record_type: int, records: list[bytes], file_tag: int = 0) -> bytes:
     """One block: all records must have the same length."""
     rlen = len(records[0])
     assert all(len(r) == rlen for r in records)
     payload = b"".join(records)
-    head = struct.pack("<IHHIII", block_seq, record_type, rlen, len(records), len(payload), 0)
+    head = struct.pack("<IHHIII", block_seq, record_type, rlen, len(records), len(payload),
+                       file_tag & 0xFFFFFFFF)
     crc = zlib.crc32(head + payload)
     return SYNC + head + struct.pack("<I", crc) + payload
 
@@ -109,9 +128,15 @@ def sample(sensor_id: int, seq: int, t_ns: int, raw: tuple[int, int, int], flags
 
 
 def gap(sensor_id: int, count: int, t_start: int, t_end: int, seq_first: int,
-        reason: int) -> bytes:
+        reason: int, flags: int = 0) -> bytes:
     return struct.pack("<BBHIqqIHH", 2, sensor_id, 32, count, t_start, t_end, seq_first,
-                       reason, 0)
+                       reason, flags)
+
+
+def drain(sensor_id: int, seq_first: int, n_samples: int, fifo_count: int, flags: int,
+          t_read_start: int, t_read_end: int, t_edge: int) -> bytes:
+    return struct.pack("<BBHIHBBIqqq", 6, sensor_id, 40, seq_first, n_samples, fifo_count,
+                       flags, 0, t_read_start, t_read_end, t_edge)
 
 
 def temp(sensor_id: int, raw: int, t_ns: int) -> bytes:
@@ -135,9 +160,12 @@ class Writer:
         self.sensors = sensors
         self.parts = [header(sensors, **hdr)]
         self.seq = 0
+        self.file_tag = (hdr.get("file_id", 0x0123456789ABCDEF) & 0xFFFFFFFF
+                         if hdr.get("minor", 0) >= 1 else 0)
 
-    def add(self, record_type: int, records: list[bytes]) -> None:
-        self.parts.append(block(self.seq, record_type, records))
+    def add(self, record_type: int, records: list[bytes], file_tag: int | None = None) -> None:
+        tag = self.file_tag if file_tag is None else file_tag
+        self.parts.append(block(self.seq, record_type, records, tag))
         self.seq += 1
 
     def raw(self, data: bytes) -> None:
@@ -149,7 +177,7 @@ class Writer:
 
 def simple_recording(n: int = 1000, rate: float = 200.0, *, gyro_gap_at: int | None = None,
                      gap_count: int = 5, block_size: int = 300, close: bool = True,
-                     seed: int = 1) -> tuple[bytes, dict]:
+                     seed: int = 1, **hdr) -> tuple[bytes, dict]:
     """A gyro + accel recording with deterministic pseudo-random counts.
 
     Returns the bytes and the expected values (per sensor: seq, t, raw lists; gaps; temps).
@@ -157,7 +185,7 @@ def simple_recording(n: int = 1000, rate: float = 200.0, *, gyro_gap_at: int | N
     import random
 
     rnd = random.Random(seed)
-    w = Writer([GYRO, ACCEL])
+    w = Writer([GYRO, ACCEL], **hdr)
     t0 = 5_000_000_000
     period = round(1e9 / rate)
     exp: dict = {"samples": {0: [], 1: []}, "gaps": [], "temps": [], "events": []}
@@ -201,12 +229,12 @@ def simple_recording(n: int = 1000, rate: float = 200.0, *, gyro_gap_at: int | N
 
 def array_recording(raws: dict[int, np.ndarray], seqs: dict[int, np.ndarray], rate: float,
                     sensors: list[Sensor] | None = None, block_size: int = 4096,
-                    t_jitter_ns: dict[int, np.ndarray] | None = None) -> bytes:
+                    t_jitter_ns: dict[int, np.ndarray] | None = None, **hdr) -> bytes:
     """A recording of given raw counts (sensor id → int16 (N, 3)) at given seq numbers (sensor
     id → int (N,)), t = t0 + seq · period (+ jitter), built with numpy (fast for large N). No GAP
     or END records: a test of the analysis, not of the accounting."""
     sensors = sensors or [GYRO, ACCEL]
-    w = Writer(sensors)
+    w = Writer(sensors, **hdr)
     t0 = 5_000_000_000
     period = 1e9 / rate
     dt = np.dtype([("type", "u1"), ("sensor_id", "u1"), ("len", "<u2"), ("seq", "<u4"),
@@ -224,7 +252,7 @@ def array_recording(raws: dict[int, np.ndarray], seqs: dict[int, np.ndarray], ra
         for a in range(0, seq.size, block_size):
             chunk = rec[a:a + block_size].tobytes()
             n = min(block_size, seq.size - a)
-            head = struct.pack("<IHHIII", w.seq, 1, 24, n, n * 24, 0)
+            head = struct.pack("<IHHIII", w.seq, 1, 24, n, n * 24, w.file_tag)
             w.raw(SYNC + head + struct.pack("<I", zlib.crc32(chunk, zlib.crc32(head))) + chunk)
             w.seq += 1
     return w.bytes()
