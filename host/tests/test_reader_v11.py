@@ -4,6 +4,7 @@ rules 10-11, §3.6)."""
 
 import io
 import struct
+import zlib
 
 import numpy as np
 import pytest
@@ -77,9 +78,8 @@ def test_v11_header_without_room_for_the_extension_refused():
     b = bytearray(W.header([W.GYRO], minor=0, desc_len=152))  # 1.0 layout ...
     b[10:12] = struct.pack("<H", 1)                            # ... labelled 1.1
     hlen = len(b)
-    import zlib
     b[hlen - 4:] = struct.pack("<I", zlib.crc32(bytes(b[:hlen - 4])))
-    with pytest.raises(RecordingError, match="no room for the 1.1 header extension"):
+    with pytest.raises(RecordingError, match=r"no room for the 1\.1 header extension"):
         rec(bytes(b))
 
 
