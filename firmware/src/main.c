@@ -19,6 +19,8 @@
 #include "mma8451q.h"
 #include "outpath.h"
 #include "recorder.h"
+#include "selftest.h"
+#include "sysops.h"
 #include "timeutil.h"
 
 #ifndef IMULOG_VERSION
@@ -79,6 +81,10 @@ int main(int argc, char **argv)
 		printf("imulogd %s\n", IMULOG_VERSION);
 		return EXIT_OK;
 	}
+	if (cfg.action == CLI_CHECK_CONFIG)
+		return cli_check_config_main(&cfg);
+	if (cfg.action == CLI_SELF_TEST)
+		return selftest_main(&cfg);
 
 	/* 2. SIGINT/SIGTERM become readable events on a signalfd, polled by the loop (no handler,
 	 *    no global flag). Blocked before anything else so a stop request is never lost. */
@@ -156,6 +162,11 @@ int main(int argc, char **argv)
 	}
 	for (unsigned int i = 0; i < n; i++)
 		desc[i].i2c_bus = cfg.bus_num;
+
+	/* 4b. Devices open: real-time scheduling, memory lock, then drop root (sysops.h). */
+	if (sysops_apply_sched(&cfg, msg, sizeof(msg)) < 0 ||
+	    sysops_drop_privileges(cfg.user, msg, sizeof(msg)) < 0)
+		die(EXIT_SETUP, "%s", msg);
 
 	/* 5. Create the recording (never overwrite) and write its header. */
 	struct rec_header hdr = { .t0_real_ns = time_real_ns() };
