@@ -36,8 +36,9 @@ static int read_line(FILE *f, char *buf, size_t n)
 {
 	size_t len;
 
+	errno = 0;
 	if (!fgets(buf, (int)n, f))
-		return ferror(f) ? -EIO : 1;
+		return ferror(f) ? -(errno ? errno : EIO) : 1; /* e.g. EISDIR */
 	len = strlen(buf);
 	if (len && buf[len - 1] == '\n') {
 		buf[len - 1] = '\0';

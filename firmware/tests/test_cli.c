@@ -7,6 +7,7 @@
 #include <cmocka.h>
 
 #include <errno.h>
+#include <stdbool.h>
 #include <stdio.h>
 #include <string.h>
 
@@ -14,29 +15,60 @@
 
 #define MAXARGS 32
 
-static int parse(struct cli_config *cfg, char *err, const char *a1, ...)
+/* argv = imulogd [--mode=timer] a1 ... (NULL-terminated). --mode=timer first (a later --mode
+ * overrides it) keeps these tests independent of which modes are built in; parse_raw omits it. */
+static int vparse(struct cli_config *cfg, char *err, bool timer, const char *a1, va_list ap)
 {
 	char *argv[MAXARGS + 1];
 	char store[MAXARGS][128];
 	int argc = 0;
-	va_list ap;
 	const char *a;
 
 	strcpy(store[argc], "imulogd");
 	argv[argc] = store[argc];
 	argc++;
-	va_start(ap, a1);
+	if (timer) {
+		strcpy(store[argc], "--mode=timer");
+		argv[argc] = store[argc];
+		argc++;
+	}
 	for (a = a1; a; a = va_arg(ap, const char *)) {
 		snprintf(store[argc], sizeof(store[argc]), "%s", a);
 		argv[argc] = store[argc];
 		argc++;
 	}
-	va_end(ap);
 	argv[argc] = NULL;
 	assert_true(argc <= MAXARGS);
-	int r = cli_parse(argc, argv, cfg, err, 256);
-	/* cfg->out may point into store[]: copy what tests look at. */
+	return cli_parse(argc, argv, cfg, err, 256);
+}
+
+static int parse(struct cli_config *cfg, char *err, const char *a1, ...)
+{
+	va_list ap;
+	int r;
+
+	va_start(ap, a1);
+	r = vparse(cfg, err, true, a1, ap);
+	va_end(ap);
 	return r;
+}
+
+static int parse_raw(struct cli_config *cfg, char *err, const char *a1, ...)
+{
+	va_list ap;
+	int r;
+
+	va_start(ap, a1);
+	r = vparse(cfg, err, false, a1, ap);
+	va_end(ap);
+	return r;
+}
+
+static bool fifo_built(void)
+{
+	enum acq_mode m;
+
+	return acq_mode_parse("fifo", &m) == 0;
 }
 
 static void test_defaults(void **state)
@@ -45,6 +77,21 @@ static void test_defaults(void **state)
 	char err[256];
 
 	(void)state;
+	/* The default mode is fifo: refused with its own message until it is built in. */
+	if (fifo_built()) {
+		assert_int_equal(parse_raw(&c, err, NULL), 0);
+		assert_int_equal(c.mode, ACQ_MODE_FIFO);
+	} else {
+		assert_int_equal(parse_raw(&c, err, NULL), -EINVAL);
+		assert_string_equal(err, "--mode fifo is not built into this imulogd");
+	}
+	/* ... but not for actions that do not record. */
+	assert_int_equal(parse_raw(&c, err, "--self-test", NULL), 0);
+	assert_int_equal(c.action, CLI_SELF_TEST);
+	assert_int_equal(c.mode, ACQ_MODE_FIFO);
+	assert_int_equal(parse_raw(&c, err, "--help", NULL), 0);
+	assert_int_equal(c.action, CLI_HELP);
+
 	assert_int_equal(parse(&c, err, NULL), 0);
 	assert_int_equal(c.action, CLI_RUN);
 	assert_string_equal(c.bus_path, "/dev/i2c-1");
@@ -60,6 +107,80 @@ static void test_defaults(void **state)
 	assert_int_equal(c.duration_ns, 0);
 	assert_false(c.quiet);
 	assert_int_equal(c.mode, ACQ_MODE_TIMER);
+	assert_string_equal(c.config_path, "");
+	assert_false(c.gyro_int.wired);
+	assert_false(c.accel_int.wired);
+	assert_false(c.int_active_high);
+	assert_int_equal(c.fifo_watermark, 16);
+	assert_int_equal(c.fsync_interval_ns, 1000000000LL);
+	assert_int_equal(c.rotate_bytes, 0);
+	assert_int_equal(c.rotate_interval_ns, 0);
+	assert_int_equal(c.status_interval_ns, 60000000000LL);
+	assert_int_equal(c.rt_priority, 0);
+	assert_int_equal(c.cpu, -1);
+	assert_false(c.mlock);
+	assert_string_equal(c.user, "");
+}
+
+static void test_new_options(void **state)
+{
+	struct cli_config c;
+	char err[256];
+
+	(void)state;
+	assert_int_equal(parse(&c, err, "--gyro-int", "gpiochip0:17", "--accel-int",
+			       "/dev/gpiochip1:4:2", "--int-active", "high", "--watermark", "31",
+			       "--fsync-interval", "0.01", "--rotate-size", "64M", "--rotate-time",
+			       "1h", "--status-interval", "5m", "--rt-priority", "50", "--cpu", "0",
+			       "--mlock", "--user", "nobody", NULL), 0);
+	assert_true(c.gyro_int.wired);
+	assert_string_equal(c.gyro_int.chip, "gpiochip0");
+	assert_int_equal(c.gyro_int.line, 17);
+	assert_int_equal(c.gyro_int.pin, 1);
+	assert_true(c.accel_int.wired);
+	assert_string_equal(c.accel_int.chip, "/dev/gpiochip1");
+	assert_int_equal(c.accel_int.line, 4);
+	assert_int_equal(c.accel_int.pin, 2);
+	assert_true(c.int_active_high);
+	assert_int_equal(c.fifo_watermark, 31);
+	assert_int_equal(c.fsync_interval_ns, 10000000LL);
+	assert_int_equal(c.rotate_bytes, 64ULL << 20);
+	assert_int_equal(c.rotate_interval_ns, 3600LL * 1000000000LL);
+	assert_int_equal(c.status_interval_ns, 300LL * 1000000000LL);
+	assert_int_equal(c.rt_priority, 50);
+	assert_int_equal(c.cpu, 0);
+	assert_true(c.mlock);
+	assert_string_equal(c.user, "nobody");
+
+	/* Label with a colon in it; "none" unwires; --mlock=no; 0 turns things off. */
+	assert_int_equal(parse(&c, err, "--gyro-int", "pinctrl:bcm:27:2", "--accel-int", "none",
+			       "--mlock=no", "--rotate-size", "0", "--rotate-time", "0",
+			       "--status-interval", "0", "--cpu", "-1", "--rt-priority", "0", NULL), 0);
+	assert_string_equal(c.gyro_int.chip, "pinctrl:bcm");
+	assert_int_equal(c.gyro_int.line, 27);
+	assert_int_equal(c.gyro_int.pin, 2);
+	assert_false(c.accel_int.wired);
+	assert_false(c.mlock);
+	assert_int_equal(c.rotate_bytes, 0);
+	assert_int_equal(c.rotate_interval_ns, 0);
+	assert_int_equal(c.status_interval_ns, 0);
+	assert_int_equal(c.cpu, -1);
+	assert_int_equal(c.rt_priority, 0);
+
+	/* Suffixes: k = KiB, G = GiB; s, m, h; plain seconds. */
+	assert_int_equal(parse(&c, err, "--rotate-size", "1024k", "--duration", "1.5m",
+			       "--rotate-time", "10", NULL), 0);
+	assert_int_equal(c.rotate_bytes, 1ULL << 20);
+	assert_int_equal(c.duration_ns, 90LL * 1000000000LL);
+	assert_int_equal(c.rotate_interval_ns, 10LL * 1000000000LL);
+	assert_int_equal(parse(&c, err, "--rotate-size", "2G", "--duration", "2h", NULL), 0);
+	assert_int_equal(c.rotate_bytes, 2ULL << 30);
+	assert_int_equal(c.duration_ns, 7200LL * 1000000000LL);
+
+	assert_int_equal(parse(&c, err, "--check-config", NULL), 0);
+	assert_int_equal(c.action, CLI_CHECK_CONFIG);
+	assert_int_equal(parse(&c, err, "--self-test", NULL), 0);
+	assert_int_equal(c.action, CLI_SELF_TEST);
 }
 
 static void test_every_flag(void **state)
@@ -192,7 +313,41 @@ static void test_bad_values(void **state)
 	expect_bad("duration", "--duration", "1e99");
 	expect_bad("duration", "--duration", "");
 	expect_bad("duration below the clock resolution", "--duration", "1e-10");
-	expect_bad("mode", "--mode", "fifo");
+	expect_bad("mode", "--mode", "poll");
+	expect_bad("gyro int", "--gyro-int", "gpiochip0");
+	expect_bad("gyro int", "--gyro-int", "gpiochip0:x");
+	expect_bad("gyro int", "--gyro-int", ":17");
+	expect_bad("gyro int pin", "--gyro-int", "gpiochip0:17:3");
+	expect_bad("gyro int pin", "--gyro-int", "gpiochip0:17:0");
+	expect_bad("gyro int line", "--gyro-int", "gpiochip0:70000");
+	expect_bad("accel int", "--accel-int", "");
+	expect_bad("int active", "--int-active", "rising");
+	expect_bad("watermark", "--watermark", "0");
+	expect_bad("watermark", "--watermark", "32");
+	expect_bad("fsync", "--fsync-interval", "0");
+	expect_bad("fsync", "--fsync-interval", "0.001");
+	expect_bad("fsync", "--fsync-interval", "61");
+	expect_bad("fsync", "--fsync-interval", "2h");
+	expect_bad("rotate size", "--rotate-size", "1000k");
+	expect_bad("rotate size", "--rotate-size", "1.5");
+	expect_bad("rotate size", "--rotate-size", "2T");
+	expect_bad("rotate size", "--rotate-size", "-1M");
+	expect_bad("rotate size", "--rotate-size", "1025G");
+	expect_bad("rotate time", "--rotate-time", "9");
+	expect_bad("rotate time", "--rotate-time", "1d");
+	expect_bad("status interval", "--status-interval", "0.5");
+	expect_bad("status interval", "--status-interval", "2d");
+	expect_bad("rt priority", "--rt-priority", "100");
+	expect_bad("rt priority", "--rt-priority", "-1");
+	expect_bad("cpu", "--cpu", "-2");
+	expect_bad("cpu", "--cpu", "x");
+	expect_bad("cpu", "--cpu", "1024");
+	expect_bad("mlock", "--mlock=maybe", NULL);
+	expect_bad("user", "--user", "-root");
+	expect_bad("user", "--user", "a b");
+	expect_bad("user", "--user", "0123456789012345678901234567890123456789012345678901234567890123");
+	expect_bad("config", "--config", "");
+	expect_bad("same interrupt line", "--gyro-int=c:1", "--accel-int=c:1:2");
 	expect_bad("unknown option", "--frobnicate", NULL);
 	expect_bad("unknown short option", "-x", NULL);
 	expect_bad("missing argument", "--rate", NULL);
@@ -213,6 +368,15 @@ static void test_error_messages(void **state)
 	assert_string_equal(err, "unknown option '--bogus'");
 	assert_int_equal(parse(&c, err, "--duration", NULL), -EINVAL);
 	assert_string_equal(err, "option '--duration' requires an argument");
+	assert_int_equal(parse(&c, err, "--watermark", "40", NULL), -EINVAL);
+	assert_string_equal(err, "invalid --watermark '40': must be a sample count 1..31 (FIFO "
+			    "depth 32)");
+	assert_int_equal(parse(&c, err, "--sensors", "gyro", "--sensors", "mag", NULL), -EINVAL);
+	assert_string_equal(err, "invalid --sensors 'mag': unknown sensor 'mag' (known: gyro, accel)");
+	if (!fifo_built()) {
+		assert_int_equal(parse(&c, err, "--mode", "fifo", NULL), -EINVAL);
+		assert_string_equal(err, "--mode fifo is not built into this imulogd");
+	}
 }
 
 static void test_help_lists_defaults_and_exit_codes(void **state)
@@ -236,7 +400,20 @@ static void test_help_lists_defaults_and_exit_codes(void **state)
 	assert_non_null(strstr(buf, "(default: 0)"));
 	assert_non_null(strstr(buf, "--quiet"));
 	assert_non_null(strstr(buf, "--version"));
-	for (int code = 0; code <= 5; code++) {
+	assert_non_null(strstr(buf, "format v1.1"));
+	assert_non_null(strstr(buf, "(default: fifo)"));
+	assert_non_null(strstr(buf, "(default: 16)"));
+	assert_non_null(strstr(buf, "(default: 60)"));
+	assert_non_null(strstr(buf, "(default: -1)"));
+	assert_non_null(strstr(buf, "(default: low)"));
+	static const char *const opts[] = { "--config FILE", "--check-config", "--self-test",
+		"--gyro-int", "--accel-int", "--int-active", "--watermark", "--fsync-interval",
+		"--rotate-size", "--rotate-time", "--status-interval", "--rt-priority", "--cpu",
+		"--mlock", "--user" };
+	for (size_t i = 0; i < sizeof(opts) / sizeof(opts[0]); i++)
+		if (!strstr(buf, opts[i]))
+			fail_msg("--help lacks %s", opts[i]);
+	for (int code = 0; code <= 6; code++) {
 		char key[8];
 
 		snprintf(key, sizeof(key), "  %d  ", code);
@@ -249,6 +426,7 @@ int main(void)
 	const struct CMUnitTest tests[] = {
 		cmocka_unit_test(test_defaults),
 		cmocka_unit_test(test_every_flag),
+		cmocka_unit_test(test_new_options),
 		cmocka_unit_test(test_rates),
 		cmocka_unit_test(test_bus_forms),
 		cmocka_unit_test(test_bad_values),
