@@ -4,6 +4,8 @@
 #include <errno.h>
 #include <string.h>
 
+#define CHIP_RESET_POLL_TRIES 50 /* x 1 ms: the ~50 ms both chips may take to boot after RST */
+
 void chip_fault_set(struct chip_fault *fault, const char *what, uint8_t reg, uint8_t expected,
 		    uint8_t actual)
 {
@@ -38,6 +40,34 @@ int chip_write_verify(const struct xport *xp, uint8_t addr, const char *name, ui
 		log->n++;
 	}
 	return 0;
+}
+
+int chip_soft_reset(const struct xport *xp, uint8_t addr, uint8_t reg, uint8_t rst_mask,
+		    const char *what, struct chip_fault *fault)
+{
+	uint8_t v;
+	int err;
+
+	/* The chip resets while the write completes and may not ACK it (Linux mma8452.c treats -EIO
+	 * the same way): a transfer error here is deliberately ignored; the poll below decides. */
+	err = xport_write_reg(xp, addr, reg, rst_mask);
+	if (err < 0 && !sensor_err_is_transfer(err))
+		return err;
+	/* Wait >= 1 ms before the first access: polling right after reset can hang an FXAS21002C
+	 * (a community report, sabas1080/FXAS21002C_Arduino_Library README; unverified). */
+	for (int i = 0; i < CHIP_RESET_POLL_TRIES; i++) {
+		xport_delay_us(xp, 1000);
+		err = xport_read_reg(xp, addr, reg, &v);
+		if (err < 0) {
+			if (sensor_err_is_transfer(err))
+				continue;
+			return err;
+		}
+		if (!(v & rst_mask))
+			return 0;
+	}
+	chip_fault_set(fault, what, reg, 0, rst_mask);
+	return -ETIMEDOUT;
 }
 
 void chip_reg_log_export(const struct chip_reg_log *log, struct sensor_info *info)

@@ -30,6 +30,12 @@ void chip_fault_set(struct chip_fault *fault, const char *what, uint8_t reg, uin
 int chip_write_verify(const struct xport *xp, uint8_t addr, const char *name, uint8_t reg,
 		      uint8_t val, uint8_t mask, struct chip_fault *fault, struct chip_reg_log *log);
 
+/* Soft reset: write rst_mask to reg (a NACK of that write is expected: the chip resets while it
+ * completes), then poll reg every 1 ms, tolerating NACKs while the chip boots, until the bit
+ * reads 0: -ETIMEDOUT after ~50 ms with the fault naming what. */
+int chip_soft_reset(const struct xport *xp, uint8_t addr, uint8_t reg, uint8_t rst_mask,
+		    const char *what, struct chip_fault *fault);
+
 /* Copy the log into the descriptor fields of info. */
 void chip_reg_log_export(const struct chip_reg_log *log, struct sensor_info *info);
 

@@ -7,7 +7,6 @@
 
 #include "fxas21002c_regs.h"
 
-#define FXAS_RESET_POLL_TRIES 50   /* x 1 ms: ~50 ms for the boot after a soft reset */
 #define FXAS_STANDBY_ACTIVE_US 62000 /* datasheet Rev. 2.1: 60 ms; Linux fxas21002c_core.c: 62 ms */
 
 static const struct {
@@ -88,38 +87,30 @@ int fxas_probe(struct fxas_state *st, const struct xport *xp, const struct fxas_
 
 int fxas_reset(struct fxas_state *st)
 {
-	uint8_t v;
-	int err;
+	/* Soft reset: CTRL_REG1.RST; the chip answers again with RST = 0 after its boot. */
+	return chip_soft_reset(st->xp, st->cfg.addr, FXAS_REG_CTRL_REG1, FXAS_CTRL_REG1_RST_MASK,
+			       "CTRL_REG1.RST (soft reset)", &st->fault);
+}
 
-	/* Soft reset: CTRL_REG1.RST. The chip resets while the write completes and may not ACK it,
-	 * so a transfer error here is expected and deliberately ignored; the poll below decides. */
-	err = xport_write_reg(st->xp, st->cfg.addr, FXAS_REG_CTRL_REG1, FXAS_CTRL_REG1_RST_MASK);
-	if (err < 0 && !sensor_err_is_transfer(err))
-		return err;
+/* CTRL_REG2 for the configured interrupts: sources enabled, routed to the INT pin, IPOL. */
+static uint8_t fxas_ctrl2(const struct sensor_acq *a)
+{
+	uint8_t v = 0;
 
-	/* Wait >= 1 ms before the first access: polling right after reset can hang the part
-	 * (a community report, sabas1080/FXAS21002C_Arduino_Library README; unverified). Then poll
-	 * every 1 ms, tolerating NACKs while it boots, until it answers and RST reads 0. */
-	for (int i = 0; i < FXAS_RESET_POLL_TRIES; i++) {
-		xport_delay_us(st->xp, 1000);
-		err = xport_read_reg(st->xp, st->cfg.addr, FXAS_REG_CTRL_REG1, &v);
-		if (err < 0) {
-			if (sensor_err_is_transfer(err))
-				continue;
-			return err;
-		}
-		if (!(v & FXAS_CTRL_REG1_RST_MASK))
-			return 0;
-	}
-	chip_fault_set(&st->fault, "CTRL_REG1.RST (soft reset)", FXAS_REG_CTRL_REG1, 0,
-		       FXAS_CTRL_REG1_RST_MASK);
-	return -ETIMEDOUT;
+	if (a->int_fifo)
+		v |= FXAS_CTRL_REG2_INT_EN_FIFO_MASK | (a->int_pin == 1 ? FXAS_CTRL_REG2_INT_CFG_FIFO_MASK : 0);
+	if (a->int_drdy)
+		v |= FXAS_CTRL_REG2_INT_EN_DRDY_MASK | (a->int_pin == 1 ? FXAS_CTRL_REG2_INT_CFG_DRDY_MASK : 0);
+	if ((a->int_fifo || a->int_drdy) && a->int_active_high)
+		v |= FXAS_CTRL_REG2_IPOL_MASK;
+	return v; /* PP_OD = 0: push-pull */
 }
 
 int fxas_configure(struct fxas_state *st)
 {
 	const uint8_t addr = st->cfg.addr;
 	uint8_t ctrl0, ctrl1, frame[SENSOR_FRAME_LEN];
+	bool fifo;
 	int err;
 
 	st->log.n = 0;
@@ -134,17 +125,26 @@ int fxas_configure(struct fxas_state *st)
 	err = write_verify(st, "CTRL_REG0", FXAS_REG_CTRL_REG0, ctrl0, 0xFF, true);
 	if (err < 0)
 		return err;
-	/* 3. CTRL_REG3 = 0: WRAPTOONE = 0 so a 7-byte burst from 0x00 wraps to STATUS (coherent
-	 *    flags + data); FS_DOUBLE = 0 (ranges as in the table); EXTCTRLEN = 0. */
-	err = write_verify(st, "CTRL_REG3", FXAS_REG_CTRL_REG3, 0x00, 0xFF, true);
+	/* 3. CTRL_REG3: WRAPTOONE = 0 without the FIFO (a 7-byte burst from 0x00 is STATUS + X/Y/Z);
+	 *    WRAPTOONE = 1 with it, so a burst from 0x00 runs F_STATUS, X..Z, then wraps 0x06 -> 0x01
+	 *    through the next FIFO samples (datasheet §1.8; NXP ISSDK FIFO example). FS_DOUBLE = 0
+	 *    (ranges as in the table); EXTCTRLEN = 0. */
+	fifo = st->cfg.acq.fifo_watermark > 0;
+	err = write_verify(st, "CTRL_REG3", FXAS_REG_CTRL_REG3,
+			   fifo ? FXAS_CTRL_REG3_WRAPTOONE_MASK : 0x00, 0xFF, true);
 	if (err < 0)
 		return err;
-	/* 4. F_SETUP = 0: FIFO off, so STATUS aliases DR_STATUS (ZYXDR/ZYXOW). */
-	err = write_verify(st, "F_SETUP", FXAS_REG_F_SETUP, 0x00, 0xFF, true);
+	/* 4. F_SETUP: FIFO off (STATUS aliases DR_STATUS: ZYXDR/ZYXOW), or stop mode (F_MODE = 10:
+	 *    when full it keeps the oldest 32 and takes no more, so what it holds stays contiguous
+	 *    with the previous drain) with the watermark. */
+	err = write_verify(st, "F_SETUP", FXAS_REG_F_SETUP,
+			   fifo ? (uint8_t)((2u << FXAS_F_SETUP_F_MODE_SHIFT) | st->cfg.acq.fifo_watermark)
+				: 0x00,
+			   0xFF, true);
 	if (err < 0)
 		return err;
-	/* 5. CTRL_REG2 = 0: no interrupts in timer-polling mode. */
-	err = write_verify(st, "CTRL_REG2", FXAS_REG_CTRL_REG2, 0x00, 0xFF, true);
+	/* 5. CTRL_REG2: the interrupts the acquisition mode waits on (none when polling). */
+	err = write_verify(st, "CTRL_REG2", FXAS_REG_CTRL_REG2, fxas_ctrl2(&st->cfg.acq), 0xFF, true);
 	if (err < 0)
 		return err;
 	/* 6. CTRL_REG1 = DR | ACTIVE: start measuring (READY is a status-like bit; not compared). */
@@ -155,20 +155,54 @@ int fxas_configure(struct fxas_state *st)
 			   true);
 	if (err < 0)
 		return err;
+	st->ctrl1 = ctrl1;
 	/* 7. Standby -> Active takes 60 ms (datasheet); wait 62 ms (Linux) + one sample period so
 	 *    the first sample is complete. */
 	xport_delay_us(st->xp, FXAS_STANDBY_ACTIVE_US + (unsigned int)(1e6 / st->cfg.odr_hz));
-	/* 8. Data produced before the transition finished is not valid: read once, discard. */
+	/* 8. Data produced before the transition finished is not valid: read once, discard. With
+	 *    the FIFO on, the acquisition's first drain does this (a read here would take a sample
+	 *    out of the FIFO unaccounted). */
+	if (fifo)
+		return 0;
 	return xport_read_regs(st->xp, addr, FXAS_REG_STATUS, frame, sizeof(frame));
+}
+
+/* X/Y/Z as s16 big-endian (MSB at the lower address), Linux fxas21002c_core.c. */
+static void fxas_decode_xyz(const uint8_t buf[6], int16_t raw[3])
+{
+	for (int i = 0; i < 3; i++)
+		raw[i] = (int16_t)(uint16_t)((buf[2 * i] << 8) | buf[2 * i + 1]);
 }
 
 void fxas_decode_frame(const uint8_t buf[SENSOR_FRAME_LEN], struct imu_frame *f)
 {
-	/* STATUS, then X/Y/Z as s16 big-endian (MSB at the lower address), Linux
-	 * fxas21002c_core.c. */
 	f->status = buf[0];
-	for (int i = 0; i < 3; i++)
-		f->raw[i] = (int16_t)(uint16_t)((buf[1 + 2 * i] << 8) | buf[2 + 2 * i]);
+	fxas_decode_xyz(buf + 1, f->raw);
+}
+
+int fxas_read_fifo(struct fxas_state *st, unsigned int want, struct fifo_burst *b)
+{
+	uint8_t buf[1 + 6 * SENSOR_FIFO_DEPTH];
+	int err;
+
+	if (want < 1 || want > SENSOR_FIFO_DEPTH)
+		return -EINVAL;
+	err = xport_read_regs(st->xp, st->cfg.addr, FXAS_REG_STATUS, buf, 1 + 6 * (size_t)want);
+	if (err < 0)
+		return err;
+	sensor_fifo_decode(buf, want, fxas_decode_xyz, b);
+	return 0;
+}
+
+int fxas_check(struct fxas_state *st)
+{
+	uint8_t v;
+	int err = xport_read_reg(st->xp, st->cfg.addr, FXAS_REG_CTRL_REG1, &v);
+	const uint8_t mask = FXAS_CTRL_REG1_DR_MASK | FXAS_CTRL_REG1_ACTIVE_MASK;
+
+	if (err < 0)
+		return err;
+	return (v & mask) == (st->ctrl1 & mask) ? 0 : -ESTALE;
 }
 
 int fxas_read_frame(struct fxas_state *st, struct imu_frame *f)
@@ -226,7 +260,19 @@ static int fxas_ops_read_temp(void *drv, int16_t *raw)
 	return fxas_read_temp(drv, raw);
 }
 
+static int fxas_ops_read_fifo(void *drv, unsigned int want, struct fifo_burst *b)
+{
+	return fxas_read_fifo(drv, want, b);
+}
+
+static int fxas_ops_check(void *drv)
+{
+	return fxas_check(drv);
+}
+
 const struct sensor_ops fxas_sensor_ops = {
 	.read_frame = fxas_ops_read_frame,
 	.read_temp = fxas_ops_read_temp,
+	.read_fifo = fxas_ops_read_fifo,
+	.check = fxas_ops_check,
 };

@@ -1,4 +1,4 @@
-/* fxas21002c.h - NXP FXAS21002C 3-axis gyroscope driver (polled, no FIFO yet).
+/* fxas21002c.h - NXP FXAS21002C 3-axis gyroscope driver (polled frames or FIFO bursts, optional interrupts).
  *
  * Error rule: int calls return 0 on success or a negative errno. Transport errnos pass through
  * unchanged; the driver adds only: -ENODEV (WHO_AM_I is not an FXAS21002C; st->fault says what was
@@ -19,6 +19,7 @@ struct fxas_config {
 	uint8_t addr;          /* 0x20 or 0x21 */
 	unsigned int range_dps; /* 250, 500, 1000, 2000 */
 	double odr_hz;         /* 800, 400, 200, 100, 50, 25, 12.5 */
+	struct sensor_acq acq; /* FIFO and interrupts (zero: polled frames, no interrupts) */
 };
 
 struct fxas_state {
@@ -28,6 +29,7 @@ struct fxas_state {
 	bool engineering_sample; /* WHO_AM_I 0xD6 */
 	double scale;            /* rad/s per count */
 	struct chip_reg_log log; /* configuration registers as written */
+	uint8_t ctrl1;           /* CTRL_REG1 as configured (fxas_check compares it) */
 	struct chip_fault fault;
 };
 
@@ -45,6 +47,10 @@ int fxas_reset(struct fxas_state *st);
 int fxas_configure(struct fxas_state *st);
 /* One 7-byte burst from 0x00 (STATUS + X/Y/Z). */
 int fxas_read_frame(struct fxas_state *st, struct imu_frame *f);
+/* FIFO on: one burst of F_STATUS + want samples (sensor_ops.read_fifo). */
+int fxas_read_fifo(struct fxas_state *st, unsigned int want, struct fifo_burst *b);
+/* 0 if CTRL_REG1 still holds the configured DR and ACTIVE, -ESTALE if not (chip reset). */
+int fxas_check(struct fxas_state *st);
 /* TEMP register, s8 sign-extended, 1 degC per count. */
 int fxas_read_temp(struct fxas_state *st, int16_t *raw);
 /* CTRL_REG1 = 0 (Standby). */

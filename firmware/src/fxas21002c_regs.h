@@ -56,6 +56,12 @@
 
 /* CTRL_REG2: interrupt enables and routing (§1.12) */
 #define FXAS_REG_CTRL_REG2  0x14
+#define FXAS_CTRL_REG2_INT_CFG_FIFO_MASK 0x80 /* 1 = INT1, 0 = INT2 */
+#define FXAS_CTRL_REG2_INT_EN_FIFO_MASK  0x40
+#define FXAS_CTRL_REG2_INT_CFG_DRDY_MASK 0x08 /* 1 = INT1, 0 = INT2 */
+#define FXAS_CTRL_REG2_INT_EN_DRDY_MASK  0x04
+#define FXAS_CTRL_REG2_IPOL_MASK         0x02 /* 1 = active-high */
+#define FXAS_CTRL_REG2_PP_OD_MASK        0x01 /* 1 = open-drain */
 
 /* CTRL_REG3: auto-increment wrap, EXTCTRLEN, FS_DOUBLE (§1.5, §1.8) */
 #define FXAS_REG_CTRL_REG3  0x15

@@ -7,7 +7,6 @@
 
 #include "mma8451q_regs.h"
 
-#define MMA_RESET_POLL_TRIES 50 /* x 1 ms: ~50 ms for RST to self-clear */
 #define MMA_STANDARD_GRAVITY 9.80665
 #define MMA_MIN_ACTIVE_WAIT_US 20000 /* Linux sleeps at least 20 ms after activating */
 
@@ -73,37 +72,17 @@ int mma_probe(struct mma_state *st, const struct xport *xp, const struct mma_con
 
 int mma_reset(struct mma_state *st)
 {
-	uint8_t v;
-	int err;
-
-	/* Soft reset: CTRL_REG2.RST. The chip NACKs while its bus logic resets, so EIO, EREMOTEIO
-	 * or ENXIO on this write is expected (Linux mma8452.c treats -EIO the same way) and
-	 * deliberately ignored; the poll below decides whether the reset worked. */
-	err = xport_write_reg(st->xp, st->cfg.addr, MMA_REG_CTRL_REG2, MMA_CTRL_REG2_RST_MASK);
-	if (err < 0 && !sensor_err_is_transfer(err))
-		return err;
-
-	/* Poll CTRL_REG2 every 1 ms until RST self-clears, tolerating NACKs meanwhile. */
-	for (int i = 0; i < MMA_RESET_POLL_TRIES; i++) {
-		xport_delay_us(st->xp, 1000);
-		err = xport_read_reg(st->xp, st->cfg.addr, MMA_REG_CTRL_REG2, &v);
-		if (err < 0) {
-			if (sensor_err_is_transfer(err))
-				continue;
-			return err;
-		}
-		if (!(v & MMA_CTRL_REG2_RST_MASK))
-			return 0;
-	}
-	chip_fault_set(&st->fault, "CTRL_REG2.RST (soft reset)", MMA_REG_CTRL_REG2, 0,
-		       MMA_CTRL_REG2_RST_MASK);
-	return -ETIMEDOUT;
+	/* Soft reset: CTRL_REG2.RST self-clears when the chip has rebooted. */
+	return chip_soft_reset(st->xp, st->cfg.addr, MMA_REG_CTRL_REG2, MMA_CTRL_REG2_RST_MASK,
+			       "CTRL_REG2.RST (soft reset)", &st->fault);
 }
 
 int mma_configure(struct mma_state *st)
 {
-	uint8_t ctrl1, frame[SENSOR_FRAME_LEN];
+	const struct sensor_acq *a = &st->cfg.acq;
+	uint8_t ctrl1, ints, frame[SENSOR_FRAME_LEN];
 	unsigned int wait_us;
+	bool fifo;
 	int err;
 
 	st->log.n = 0;
@@ -124,40 +103,93 @@ int mma_configure(struct mma_state *st)
 			   (uint8_t)~MMA_CTRL_REG2_RST_MASK, true);
 	if (err < 0)
 		return err;
-	/* 4. F_SETUP = 0: FIFO off, so 0x00 is STATUS (ZYXDR/ZYXOW), not F_STATUS. */
-	err = write_verify(st, "F_SETUP", MMA_REG_F_SETUP, 0x00, 0xFF, true);
+	/* 4. F_SETUP: FIFO off (0x00 is STATUS: ZYXDR/ZYXOW, not F_STATUS), or stop mode (F_MODE =
+	 *    10: when full it keeps the oldest 32 and takes no more) with the watermark. With the
+	 *    FIFO on, a burst from 0x00 is F_STATUS, X..Z, then wraps 0x06 -> 0x01 (AN4073). */
+	fifo = a->fifo_watermark > 0;
+	err = write_verify(st, "F_SETUP", MMA_REG_F_SETUP,
+			   fifo ? (uint8_t)((2u << MMA_F_SETUP_F_MODE_SHIFT) | a->fifo_watermark) : 0x00,
+			   0xFF, true);
 	if (err < 0)
 		return err;
-	/* 5. CTRL_REG4 = 0: no interrupts in timer-polling mode. */
-	err = write_verify(st, "CTRL_REG4", MMA_REG_CTRL_REG4, 0x00, 0xFF, true);
+	/* 5. Interrupts the acquisition mode waits on (none when polling): CTRL_REG3.IPOL
+	 *    (push-pull), CTRL_REG4 enables, CTRL_REG5 routes (1 = INT1). */
+	ints = (uint8_t)((a->int_fifo ? MMA_INT_FIFO_MASK : 0) | (a->int_drdy ? MMA_INT_DRDY_MASK : 0));
+	if (ints) {
+		err = write_verify(st, "CTRL_REG3", MMA_REG_CTRL_REG3,
+				   a->int_active_high ? MMA_CTRL_REG3_IPOL_MASK : 0x00, 0xFF, true);
+		if (err < 0)
+			return err;
+	}
+	err = write_verify(st, "CTRL_REG4", MMA_REG_CTRL_REG4, ints, 0xFF, true);
 	if (err < 0)
 		return err;
+	if (ints) {
+		err = write_verify(st, "CTRL_REG5", MMA_REG_CTRL_REG5, a->int_pin == 1 ? ints : 0x00,
+				   0xFF, true);
+		if (err < 0)
+			return err;
+	}
 	/* 6. CTRL_REG1 = DR | LNOISE (only for <= 4 g) | ACTIVE; F_READ = 0 for 14-bit bursts. */
 	ctrl1 = (uint8_t)((mma_dr_code(st->cfg.odr_hz) << MMA_CTRL_REG1_DR_SHIFT) |
 			  (st->lnoise ? MMA_CTRL_REG1_LNOISE_MASK : 0) | MMA_CTRL_REG1_ACTIVE_MASK);
 	err = write_verify(st, "CTRL_REG1", MMA_REG_CTRL_REG1, ctrl1, 0xFF, true);
 	if (err < 0)
 		return err;
+	st->ctrl1 = ctrl1;
 	/* 7. Turn-on time is 2/ODR + 1 ms; add one more period of margin, and never less than the
 	 *    20 ms Linux sleeps after activating. */
 	wait_us = (unsigned int)(3e6 / st->cfg.odr_hz) + 1000;
 	if (wait_us < MMA_MIN_ACTIVE_WAIT_US)
 		wait_us = MMA_MIN_ACTIVE_WAIT_US;
 	xport_delay_us(st->xp, wait_us);
-	/* 8. Read once and discard: the first sample may predate the configuration. */
+	/* 8. Read once and discard: the first sample may predate the configuration. With the FIFO
+	 *    on, the acquisition's first drain does this (a read here would take a sample out of
+	 *    the FIFO unaccounted). */
+	if (fifo)
+		return 0;
 	return xport_read_regs(st->xp, st->cfg.addr, MMA_REG_STATUS, frame, sizeof(frame));
+}
+
+/* X/Y/Z: 14-bit left-justified s16 big-endian; / 4 right-aligns and sign-extends (0x8000 ->
+ * -8192, 0x7FFC -> 8191), Linux mma8452.c. Division by 4 of a multiple of 4 is exact and avoids
+ * implementation-defined right shifts of negatives. */
+static void mma_decode_xyz(const uint8_t buf[6], int16_t raw[3])
+{
+	for (int i = 0; i < 3; i++) {
+		int16_t v = (int16_t)(uint16_t)((buf[2 * i] << 8) | (buf[2 * i + 1] & 0xFC));
+		raw[i] = (int16_t)(v / 4);
+	}
 }
 
 void mma_decode_frame(const uint8_t buf[SENSOR_FRAME_LEN], struct imu_frame *f)
 {
-	/* STATUS, then X/Y/Z: 14-bit left-justified s16 big-endian; arithmetic >> 2 right-aligns
-	 * and sign-extends (0x8000 -> -8192, 0x7FFC -> 8191), Linux mma8452.c. Division by 4 of a
-	 * multiple of 4 is exact and avoids implementation-defined right shifts of negatives. */
 	f->status = buf[0];
-	for (int i = 0; i < 3; i++) {
-		int16_t v = (int16_t)(uint16_t)((buf[1 + 2 * i] << 8) | (buf[2 + 2 * i] & 0xFC));
-		f->raw[i] = (int16_t)(v / 4);
-	}
+	mma_decode_xyz(buf + 1, f->raw);
+}
+
+int mma_read_fifo(struct mma_state *st, unsigned int want, struct fifo_burst *b)
+{
+	uint8_t buf[1 + 6 * SENSOR_FIFO_DEPTH];
+	int err;
+
+	if (want < 1 || want > SENSOR_FIFO_DEPTH)
+		return -EINVAL;
+	err = xport_read_regs(st->xp, st->cfg.addr, MMA_REG_STATUS, buf, 1 + 6 * (size_t)want);
+	if (err < 0)
+		return err;
+	sensor_fifo_decode(buf, want, mma_decode_xyz, b);
+	return 0;
+}
+
+int mma_check(struct mma_state *st)
+{
+	uint8_t v;
+	int err = xport_read_reg(st->xp, st->cfg.addr, MMA_REG_CTRL_REG1, &v);
+
+	if (err < 0)
+		return err;
+	return v == st->ctrl1 ? 0 : -ESTALE;
 }
 
 int mma_read_frame(struct mma_state *st, struct imu_frame *f)
@@ -199,7 +231,19 @@ static int mma_ops_read_frame(void *drv, struct imu_frame *f)
 	return mma_read_frame(drv, f);
 }
 
+static int mma_ops_read_fifo(void *drv, unsigned int want, struct fifo_burst *b)
+{
+	return mma_read_fifo(drv, want, b);
+}
+
+static int mma_ops_check(void *drv)
+{
+	return mma_check(drv);
+}
+
 const struct sensor_ops mma_sensor_ops = {
 	.read_frame = mma_ops_read_frame,
 	.read_temp = NULL,
+	.read_fifo = mma_ops_read_fifo,
+	.check = mma_ops_check,
 };

@@ -1,4 +1,4 @@
-/* mma8451q.h - NXP MMA8451Q 3-axis accelerometer driver (polled, 14-bit, high-resolution mode).
+/* mma8451q.h - NXP MMA8451Q 3-axis accelerometer driver (14-bit, high-resolution mode; polled frames or FIFO bursts, optional interrupts).
  *
  * Error rule: int calls return 0 on success or a negative errno. Transport errnos pass through
  * unchanged; the driver adds only: -ENODEV (WHO_AM_I is not 0x1A; st->fault says what was read),
@@ -19,6 +19,7 @@ struct mma_config {
 	uint8_t addr;          /* 0x1C or 0x1D */
 	unsigned int range_g;  /* 2, 4, 8 */
 	double odr_hz;         /* 800, 400, 200, 100, 50, 12.5, 6.25, 1.5625 */
+	struct sensor_acq acq; /* FIFO and interrupts (zero: polled frames, no interrupts) */
 };
 
 struct mma_state {
@@ -28,6 +29,7 @@ struct mma_state {
 	bool lnoise;           /* CTRL_REG1.LNOISE set (only for ranges <= 4 g) */
 	double scale;          /* m/s^2 per 14-bit count */
 	struct chip_reg_log log; /* configuration registers as written */
+	uint8_t ctrl1;           /* CTRL_REG1 as configured (mma_check compares it) */
 	struct chip_fault fault;
 };
 
@@ -43,6 +45,10 @@ int mma_configure(struct mma_state *st);
 /* One 7-byte burst from 0x00 (STATUS + X/Y/Z), counts as 14-bit sign-extended values. */
 int mma_read_frame(struct mma_state *st, struct imu_frame *f);
 int mma_standby(struct mma_state *st);
+/* FIFO on: one burst of F_STATUS + want samples (sensor_ops.read_fifo). */
+int mma_read_fifo(struct mma_state *st, unsigned int want, struct fifo_burst *b);
+/* 0 if CTRL_REG1 still reads as configured, -ESTALE if not (chip reset). */
+int mma_check(struct mma_state *st);
 
 void mma_decode_frame(const uint8_t buf[SENSOR_FRAME_LEN], struct imu_frame *f);
 void mma_get_info(const struct mma_state *st, struct sensor_info *info);

@@ -56,7 +56,11 @@
 
 /* Interrupts (§2.12) */
 #define MMA_REG_CTRL_REG3  0x2C
-#define MMA_REG_CTRL_REG4  0x2D
+#define MMA_CTRL_REG3_IPOL_MASK  0x02 /* 1 = active-high */
+#define MMA_CTRL_REG3_PP_OD_MASK 0x01 /* 1 = open-drain */
+#define MMA_REG_CTRL_REG4  0x2D /* enables; CTRL_REG5 routes the same bits (1 = INT1) */
 #define MMA_REG_CTRL_REG5  0x2E
+#define MMA_INT_FIFO_MASK  0x40
+#define MMA_INT_DRDY_MASK  0x01
 
 #endif
