@@ -159,8 +159,16 @@ static void gs_push(struct gs_line *l, int level, int64_t t)
 	if ((type == GPIOD_LINE_EVENT_RISING_EDGE &&
 	     l->req_type == GPIOD_LINE_REQUEST_EVENT_FALLING_EDGE) ||
 	    (type == GPIOD_LINE_EVENT_FALLING_EDGE &&
-	     l->req_type == GPIOD_LINE_REQUEST_EVENT_RISING_EDGE))
+	     l->req_type == GPIOD_LINE_REQUEST_EVENT_RISING_EDGE)) {
+		/* An edge the request does not report (the release of the pin by a data read, at
+		 * the end of the model's transfer): with nothing queued, the fd must still wake at
+		 * the next edge, whose instant this change has just made known. */
+		if (!l->qcnt && l->src) {
+			int64_t tn = l->src->ops->next_int_change(l->src, l->pin, t);
+			gs_arm(l, tn == INT64_MAX ? INT64_MAX : tn + latency_ns());
+		}
 		return;
+	}
 	if (l->qcnt == l->qcap) {
 		l->dropped++; /* the kernel FIFO is full: the new edge is lost */
 		return;
