@@ -321,8 +321,12 @@ static int set_watermark(struct cli_config *c, const char *s, char *why, size_t 
 {
 	unsigned long v;
 
+	if (!strcmp(s, "auto")) {
+		c->fifo_watermark = 0;
+		return 0;
+	}
 	if (!parse_ulong(s, 10, &v) || v < 1 || v > 31)
-		return why_fail(why, n, "must be a sample count 1..31 (FIFO depth 32)");
+		return why_fail(why, n, "must be a sample count 1..31 (FIFO depth 32) or auto");
 	c->fifo_watermark = (unsigned int)v;
 	return 0;
 }
@@ -523,7 +527,8 @@ void cli_print_help(FILE *f)
 		"Acquisition:\n"
 		"  --mode MODE          timer, drdy or fifo (default: fifo)\n"
 		"  --rate HZ            output data rate of both chips: " CLI_RATES_TEXT " (default: 200)\n"
-		"  --watermark N        FIFO watermark in samples, 1..31 (default: 16)\n"
+		"  --watermark N|auto   FIFO watermark in samples, 1..31; auto: 16, or at 800 Hz 7 so a\n"
+		"                       30 ms stall loses nothing (default: auto)\n"
 		"  --duration SECONDS   stop after this long (s/m/h suffix, decimals allowed);\n"
 		"                       0 = until SIGINT/SIGTERM (default: 0)\n"
 		"  --status-interval S  a status line on stderr every S seconds, 0 = off (default: 60)\n"
@@ -621,7 +626,12 @@ static void print_value(FILE *f, const struct cli_config *c, enum opt_id id)
 	case OPT_ACCEL_INT: print_int_line(f, &c->accel_int); break;
 	case OPT_MODE: fputs(acq_mode_name(c->mode), f); break;
 	case OPT_RATE: fprintf(f, "%g", c->rate_hz); break;
-	case OPT_WATERMARK: fprintf(f, "%u", c->fifo_watermark); break;
+	case OPT_WATERMARK:
+		if (c->fifo_watermark)
+			fprintf(f, "%u", c->fifo_watermark);
+		else
+			fprintf(f, "auto");
+		break;
 	case OPT_INT_ACTIVE: fputs(c->int_active_high ? "high" : "low", f); break;
 	case OPT_DURATION: print_seconds(f, c->duration_ns); break;
 	case OPT_STATUS_INTERVAL: print_seconds(f, c->status_interval_ns); break;

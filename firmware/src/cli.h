@@ -47,7 +47,7 @@ struct cli_int_line {           /* an interrupt line of one chip */
 #define CLI_DEFAULT_ACCEL_RANGE 2
 #define CLI_DEFAULT_OUT "."
 #define CLI_DEFAULT_MODE ACQ_MODE_FIFO
-#define CLI_DEFAULT_WATERMARK 16
+#define CLI_DEFAULT_WATERMARK 0 /* auto: acq_fifo_default_watermark() */
 #define CLI_DEFAULT_FSYNC_NS 1000000000LL           /* 1 s */
 #define CLI_DEFAULT_STATUS_NS 60000000000LL         /* 60 s */
 #define CLI_MIN_ROTATE_BYTES (1024ULL * 1024ULL)    /* 1 MiB */
@@ -74,7 +74,7 @@ struct cli_config {
 	char config_path[4096];          /* "" = none */
 	struct cli_int_line gyro_int, accel_int;  /* --gyro-int CHIP:LINE[:PIN], --accel-int ... */
 	bool int_active_high;            /* --int-active high|low (default low = chips' reset IPOL) */
-	unsigned int fifo_watermark;     /* --watermark N, 1..31 (default 16) */
+	unsigned int fifo_watermark;     /* --watermark N, 1..31; 0 = auto (the default) */
 	int64_t fsync_interval_ns;       /* --fsync-interval S, 0.01..60 (default 1 s) */
 	uint64_t rotate_bytes;           /* --rotate-size SIZE (k/M/G suffixes), 0 = off; min 1 MiB */
 	int64_t rotate_interval_ns;      /* --rotate-time S (s/m/h suffixes), 0 = off; min 10 s */
