@@ -1,4 +1,4 @@
-/* acq.c - acquisition dispatch and the per-sensor loss accounting (format.md §3.1, §3.2). */
+/* acq.c - the mode table and the loop head and tail every mode shares (see acq.h). */
 #include "acq.h"
 
 #include <errno.h>
@@ -9,13 +9,13 @@
 #include <sys/signalfd.h>
 #include <unistd.h>
 
+#include "acq_drdy.h"
+#include "acq_fifo.h"
+#include "acq_recover.h"
 #include "acq_timer.h"
 #include "timeutil.h"
 
-#define ACQ_LOG_INTERVAL_NS   (10 * NS_PER_SEC) /* run-time error messages: 5 per 10 s */
-#define ACQ_LOG_BURST         5
-#define ACQ_EVENT_INTERVAL_NS (10 * NS_PER_SEC) /* READ_ERROR events: 10 per 10 s per sensor */
-#define ACQ_EVENT_BURST       10
+#define ACQ_TEMP_INTERVAL_NS NS_PER_SEC /* TEMP once per second (format.md §3.3) */
 
 /* The modes, as chrony registers its refclock drivers: a mode whose run is NULL is known by name
  * but not built in, so the option still parses and is refused with its own message. */
@@ -24,8 +24,8 @@ static const struct {
 	int (*run)(const struct acq_params *p, struct acq_outcome *out);
 } acq_modes[] = {
 	[ACQ_MODE_TIMER] = { "timer", acq_timer_run },
-	[ACQ_MODE_DRDY] = { "drdy", NULL },
-	[ACQ_MODE_FIFO] = { "fifo", NULL },
+	[ACQ_MODE_DRDY] = { "drdy", acq_drdy_run },
+	[ACQ_MODE_FIFO] = { "fifo", acq_fifo_run },
 };
 
 #define ACQ_N_MODES (sizeof(acq_modes) / sizeof(acq_modes[0]))
@@ -50,98 +50,153 @@ int acq_mode_parse(const char *name, enum acq_mode *mode)
 
 int acq_run(const struct acq_params *p, struct acq_outcome *out)
 {
-	if ((unsigned int)p->mode >= ACQ_N_MODES || !acq_modes[p->mode].run)
+	if ((unsigned int)p->mode >= ACQ_N_MODES || !acq_modes[p->mode].run ||
+	    p->n_sensors > ACQ_MAX_SENSORS)
 		return -EINVAL;
 	return acq_modes[p->mode].run(p, out);
 }
 
-void acq_sensor_start(struct acq_sensor *s, int64_t t_start_ns)
+void acq_describe(enum acq_mode mode, double rate_hz, unsigned int fifo_watermark, bool irq,
+		  int64_t frame_read_ns, struct rec_sensor *d)
 {
-	memset(&s->cnt, 0, sizeof(s->cnt));
-	s->fatal_err = 0;
-	s->next_seq = 0;
-	s->have_sample = false;
-	s->last_sample_ns = t_start_ns;
-	s->failing = false;
-	s->next_temp_ns = t_start_ns;
-	ratelimit_init(&s->rl_log, ACQ_LOG_INTERVAL_NS, ACQ_LOG_BURST);
-	ratelimit_init(&s->rl_event, ACQ_EVENT_INTERVAL_NS, ACQ_EVENT_BURST);
+	const double period_ns = 1e9 / rate_hz;
+
+	d->int_wired = irq;
+	d->fifo_watermark = (uint8_t)fifo_watermark;
+	switch (mode) {
+	case ACQ_MODE_TIMER:
+		/* the stamp is the middle of the read that found the sample, which the chip produced
+		 * at most one poll period (half a sample period) before the read began */
+		d->acq_mode = REC_ACQ_TIMER;
+		d->poll_period_ns = llround(period_ns / 2);
+		/* + the other chip's read and a TEMP read that may come first in the same tick */
+		d->ts_error_bound_ns = d->poll_period_ns + 3 * frame_read_ns;
+		break;
+	case ACQ_MODE_DRDY:
+		d->acq_mode = REC_ACQ_DRDY;
+		d->poll_period_ns = 0;
+		d->ts_error_bound_ns = ACQ_DRDY_TS_BOUND_NS;
+		break;
+	case ACQ_MODE_FIFO:
+		d->acq_mode = REC_ACQ_FIFO;
+		d->poll_period_ns = irq ? 0 : llround(fifo_watermark * period_ns);
+		d->ts_error_bound_ns = acq_fifo_ts_bound_ns(rate_hz, irq);
+		break;
+	}
 }
 
-uint32_t acq_estimate_lost(int64_t dt_ns, double odr_hz)
+static const char *stop_name(uint16_t reason)
 {
-	double periods = (double)dt_ns * odr_hz / (double)NS_PER_SEC;
-	long long n = llround(periods) - 1;
-
-	if (n < 1)
-		return 1;
-	if (n > (long long)UINT32_MAX)
-		return UINT32_MAX;
-	return (uint32_t)n;
+	switch (reason) {
+	case REC_STOP_DURATION: return "duration reached";
+	case REC_STOP_SIGINT: return "SIGINT";
+	case REC_STOP_SIGTERM: return "SIGTERM";
+	case REC_STOP_IO_ERROR: return "I/O error";
+	case REC_STOP_CHIP_ERROR: return "chip error";
+	}
+	return "?";
 }
 
-int acq_sensor_frame(struct rec *r, struct acq_sensor *s, const struct imu_frame *f, int64_t t_ns,
-		     uint16_t extra_flags)
+int acq_begin(struct acq_loop *l, const struct acq_params *p, struct acq_outcome *out,
+	      const char *text)
 {
-	const double period_ns = (double)NS_PER_SEC / s->odr_hz;
-	int64_t dt = t_ns - s->last_sample_ns;
-	uint16_t flags = extra_flags;
-	uint16_t reason = 0;
-	uint32_t count = 0;
+	int64_t now = time_mono_ns();
+
+	memset(out, 0, sizeof(*out));
+	*l = (struct acq_loop){ .p = p, .out = out, .start_ns = now };
+	l->next_status_ns = p->status_interval_ns > 0 ? now + p->status_interval_ns : INT64_MAX;
+	out->t_start_ns = now;
+	for (unsigned int i = 0; i < p->n_sensors; i++) {
+		struct acq_sensor *s = &p->sensors[i];
+
+		acct_start(&s->a, now);
+		s->fatal_err = 0;
+		s->next_temp_ns = now;
+		acq_recover_start(s, now);
+	}
+	return rec_event(p->rec, REC_SENSOR_NONE, REC_EVENT_START, now, text);
+}
+
+static void status_line(struct acq_loop *l, int64_t now)
+{
+	const struct acq_params *p = l->p;
+	char buf[256];
+	int len = snprintf(buf, sizeof(buf), "status %.0f s:",
+			   (double)(now - l->start_ns) / (double)NS_PER_SEC);
+
+	for (unsigned int i = 0; i < p->n_sensors && len > 0 && (size_t)len < sizeof(buf); i++) {
+		const struct acct *a = &p->sensors[i].a;
+
+		len += snprintf(buf + len, sizeof(buf) - (size_t)len,
+				"%s %s recorded %u lost %u errors %u%s", i ? ";" : "", a->chip,
+				a->cnt.recorded, a->cnt.lost, a->cnt.read_errors,
+				p->sensors[i].lost ? " (unplugged)" : a->silent ? " (silent)" : "");
+	}
+	log_msg("%s", buf);
+}
+
+int64_t acq_deadline(const struct acq_loop *l)
+{
+	int64_t d = l->next_status_ns;
+
+	if (l->p->duration_ns > 0 && l->start_ns + l->p->duration_ns < d)
+		d = l->start_ns + l->p->duration_ns;
+	return d;
+}
+
+int acq_tail(struct acq_loop *l, int64_t now)
+{
+	const struct acq_params *p = l->p;
+	struct acq_outcome *out = l->out;
 	int err;
 
-	if (!(f->status & SENSOR_STATUS_ZYXDR_MASK))
-		return 0; /* no new sample since the last read: polled faster than the ODR */
+	for (unsigned int i = 0; i < p->n_sensors; i++) {
+		struct acq_sensor *s = &p->sensors[i];
 
-	if (f->status & SENSOR_STATUS_ZYXOW_MASK)
-		flags |= REC_SAMPLE_OVERWRITE;
-	if (s->failing && (double)dt > 1.5 * period_ns) {
-		/* Reads failed for longer than a sample period: samples went by unread. */
-		reason = REC_GAP_READ_ERROR;
-		count = acq_estimate_lost(dt, s->odr_hz);
-	} else if (f->status & SENSOR_STATUS_ZYXOW_MASK) {
-		/* The chip overwrote at least one unread sample; how many is only estimated. */
-		reason = REC_GAP_OVERWRITE;
-		count = acq_estimate_lost(dt, s->odr_hz);
+		if (s->fatal_err && !out->chip_err) {
+			out->chip_err = s->fatal_err;
+			out->stop_reason = REC_STOP_CHIP_ERROR;
+			log_msg("%s at 0x%02X on %s: fatal bus error: %s", s->a.chip, s->a.addr,
+				p->bus_path, strerror(-s->fatal_err));
+		}
+		acct_check(&s->a, now);
+		if (s->a.ever_silent)
+			out->silent = true;
 	}
-	s->failing = false;
-	if (count) {
-		err = rec_gap(r, s->id, count, s->last_sample_ns, t_ns, s->next_seq, reason, 0);
-		if (err < 0)
-			return err;
-		s->next_seq += count;
-		s->cnt.lost += count;
+	if (out->chip_err) {
+		l->stop = true;
+		return 0;
 	}
-	err = rec_sample(r, s->id, s->next_seq, t_ns, f->raw, flags);
+	err = rec_tick(p->rec, now);
 	if (err < 0)
 		return err;
-	s->next_seq++;
-	s->cnt.recorded++;
-	s->have_sample = true;
-	s->last_sample_ns = t_ns;
+	if (now >= l->next_status_ns) {
+		if (!p->quiet)
+			status_line(l, now);
+		l->next_status_ns += p->status_interval_ns;
+		if (l->next_status_ns <= now)
+			l->next_status_ns = now + p->status_interval_ns;
+	}
+	if (acq_check_signal(p->sigfd, &out->stop_reason) > 0)
+		l->stop = true;
+	else if (p->duration_ns > 0 && now - l->start_ns >= p->duration_ns) {
+		out->stop_reason = REC_STOP_DURATION;
+		l->stop = true;
+	}
 	return 0;
 }
 
-int acq_sensor_read_failed(struct rec *r, struct acq_sensor *s, const char *bus_path, int err,
-			   int64_t t_ns)
+int acq_end(struct acq_loop *l, int err)
 {
-	unsigned int suppressed = 0;
-	char text[48];
+	struct acq_outcome *out = l->out;
 
-	s->failing = true;
-	if (ratelimit_allow(&s->rl_log, t_ns, &suppressed)) {
-		if (suppressed)
-			log_msg("%s at 0x%02X on %s: read failed after retry: %s (%u similar messages suppressed)",
-				s->chip, s->addr, bus_path, strerror(-err), suppressed);
-		else
-			log_msg("%s at 0x%02X on %s: read failed after retry: %s", s->chip, s->addr,
-				bus_path, strerror(-err));
+	out->t_stop_ns = time_mono_ns();
+	if (err) {
+		out->stop_reason = REC_STOP_IO_ERROR;
+		return err;
 	}
-	if (ratelimit_allow(&s->rl_event, t_ns, NULL)) {
-		snprintf(text, sizeof(text), "%s: %s", log_errno_name(-err), strerror(-err));
-		return rec_event(r, s->id, REC_EVENT_READ_ERROR, t_ns, text);
-	}
-	return 0;
+	return rec_event(l->p->rec, REC_SENSOR_NONE, REC_EVENT_STOP, out->t_stop_ns,
+			 stop_name(out->stop_reason));
 }
 
 int acq_check_signal(int sigfd, uint16_t *stop_reason)
@@ -155,4 +210,67 @@ int acq_check_signal(int sigfd, uint16_t *stop_reason)
 		return 0;
 	*stop_reason = si.ssi_signo == SIGINT ? REC_STOP_SIGINT : REC_STOP_SIGTERM;
 	return 1;
+}
+
+int acq_xfer(struct acq_loop *l, struct acq_sensor *s, acq_xfer_fn fn, void *arg, int64_t *t0,
+	     int64_t *t1, bool *retried, int *rec_err)
+{
+	int err;
+
+	*retried = false;
+	*rec_err = 0;
+	for (int attempt = 0; attempt < 2; attempt++) {
+		*t0 = time_mono_ns();
+		err = fn(s, arg);
+		*t1 = time_mono_ns();
+		if (err == 0) {
+			*retried = attempt > 0;
+			acct_transfer_ok(&s->a, *t1, *retried);
+			acq_recover_ok(s, *t1);
+			return 0;
+		}
+		if (!sensor_err_is_transfer(err)) {
+			s->fatal_err = err;
+			return err;
+		}
+		*rec_err = acct_transfer_failed(l->p->rec, &s->a, err, *t1);
+		if (*rec_err)
+			return err;
+	}
+	acq_recover_failed(s, *t1);
+	return err;
+}
+
+static int read_temp_op(struct acq_sensor *s, void *arg)
+{
+	return s->chip->drv->ops->read_temp(chip_state(s->chip), arg);
+}
+
+int acq_poll_temp(struct acq_loop *l, struct acq_sensor *s, int64_t now)
+{
+	int16_t raw;
+	int64_t t0, t1;
+	bool retried;
+	int err, rerr;
+
+	if (!s->chip->drv->ops->read_temp || now < s->next_temp_ns || s->lost)
+		return 0;
+	s->next_temp_ns += ACQ_TEMP_INTERVAL_NS;
+	if (s->next_temp_ns <= now) /* after a stall: next one a second from now */
+		s->next_temp_ns = now + ACQ_TEMP_INTERVAL_NS;
+	err = acq_xfer(l, s, read_temp_op, &raw, &t0, &t1, &retried, &rerr);
+	if (rerr)
+		return rerr;
+	if (err < 0)
+		return 0;
+	err = rec_temp(l->p->rec, s->a.id, raw, t0 + (t1 - t0) / 2);
+	return err == -ENOBUFS ? 0 : err;
+}
+
+uint32_t acq_episode_estimate(const struct acq_sensor *s)
+{
+	int64_t mid = s->episode_lo_ns + (s->episode_hi_ns - s->episode_lo_ns) / 2;
+	double n = (double)(mid - s->a.last_sample_ns) * s->a.odr_hz / (double)NS_PER_SEC;
+
+	return n > 0.5 ? (uint32_t)llround(n) : 0;
 }

@@ -1,83 +1,107 @@
-/* acq_timer.c - the timer-polling loop (docs/imulogd.md "Timer-polling mode"). */
+/* acq_timer.c - the timer-polling mode (see acq_timer.h). */
 #include "acq_timer.h"
 
 #include <math.h>
 #include <stdio.h>
 #include <string.h>
 
+#include "acq_recover.h"
 #include "timeutil.h"
 
-#define ACQ_TEMP_INTERVAL_NS NS_PER_SEC /* TEMP once per second (format.md §3.3) */
+/* No ZYXDR for this many sample periods: ask acq_recover whether the chip was reset. */
+#define TIMER_SUSPECT_PERIODS 8
 
-/* One tick for one sensor: one burst; on a transfer error one immediate retry. Returns the
- * recorder's result; a non-transfer errno is stored in s->fatal_err. */
-static int poll_sensor(const struct acq_params *p, struct acq_sensor *s)
+struct timer_sensor {
+	struct acq_sensor *s;
+	bool failed;       /* reads failed since the last kept frame */
+};
+
+uint32_t acq_timer_estimate_lost(int64_t dt_ns, double odr_hz)
 {
-	struct imu_frame f;
-	uint16_t flags = 0;
-	int64_t t0, t1;
+	double periods = (double)dt_ns * odr_hz / (double)NS_PER_SEC;
+	long long n = llround(periods) - 1;
+
+	if (n < 1)
+		return 1;
+	if (n > (long long)UINT32_MAX)
+		return UINT32_MAX;
+	return (uint32_t)n;
+}
+
+/* The ZYXDR rule: keep a frame only if it holds a new sample; a GAP first if the chip overwrote
+ * unread samples (ZYXOW) or reads failed for longer than a sample period (both estimated from
+ * the elapsed time at the nominal ODR). */
+static int timer_frame(struct acq_loop *l, struct timer_sensor *ts, const struct imu_frame *f,
+		       int64_t t_ns, uint16_t flags)
+{
+	struct acq_sensor *s = ts->s;
+	const double period_ns = (double)NS_PER_SEC / s->a.odr_hz;
+	int64_t dt = t_ns - s->a.last_sample_ns;
+	uint16_t reason = 0;
+	uint32_t count = 0;
 	int err;
 
-	t0 = time_mono_ns();
-	err = s->ops->read_frame(s->drv, &f);
-	t1 = time_mono_ns();
-	if (err < 0 && sensor_err_is_transfer(err)) {
-		s->cnt.read_errors++;
-		t0 = time_mono_ns();
-		err = s->ops->read_frame(s->drv, &f);
-		t1 = time_mono_ns();
-		if (err == 0) {
-			s->cnt.retries++;
-			flags = REC_SAMPLE_RETRIED;
-		} else if (sensor_err_is_transfer(err)) {
-			s->cnt.read_errors++;
-		}
-	}
-	if (err < 0 && !sensor_err_is_transfer(err)) {
-		s->fatal_err = err;
+	if (!(f->status & SENSOR_STATUS_ZYXDR_MASK)) {
+		/* polled faster than the ODR; long without data: the chip may have reset */
+		if ((double)(t_ns - s->last_data_ns) > TIMER_SUSPECT_PERIODS * period_ns)
+			acq_recover_suspect(s, t_ns);
 		return 0;
 	}
+	s->last_data_ns = t_ns;
+	if (f->status & SENSOR_STATUS_ZYXOW_MASK)
+		flags |= REC_SAMPLE_OVERWRITE;
+	if (ts->failed && (double)dt > 1.5 * period_ns) {
+		reason = REC_GAP_READ_ERROR;
+		count = acq_timer_estimate_lost(dt, s->a.odr_hz);
+	} else if (f->status & SENSOR_STATUS_ZYXOW_MASK) {
+		reason = REC_GAP_OVERWRITE;
+		count = acq_timer_estimate_lost(dt, s->a.odr_hz);
+	}
+	ts->failed = false;
+	err = acct_gap(l->p->rec, &s->a, count, t_ns, reason, REC_GAP_ESTIMATED);
 	if (err < 0)
-		return acq_sensor_read_failed(p->rec, s, p->bus_path, err, t1);
-	/* Timestamp: midpoint of the transfer that returned the data. */
-	return acq_sensor_frame(p->rec, s, &f, t0 + (t1 - t0) / 2, flags);
+		return err;
+	return acct_sample(l->p->rec, &s->a, f->raw, t_ns, flags);
 }
 
-static int poll_temp(const struct acq_params *p, struct acq_sensor *s, int64_t now)
+static int read_frame_op(struct acq_sensor *s, void *arg)
 {
-	int16_t raw;
+	return s->chip->drv->ops->read_frame(chip_state(s->chip), arg);
+}
+
+/* One tick for one sensor. Returns the recorder's result. */
+static int poll_sensor(struct acq_loop *l, struct timer_sensor *ts, int64_t now)
+{
+	struct acq_sensor *s = ts->s;
+	struct imu_frame f;
 	int64_t t0, t1;
-	int err;
+	bool retried;
+	int err, rerr;
 
-	if (!s->ops->read_temp || now < s->next_temp_ns)
+	err = acq_recover_poll(l, s, now);
+	if (err < 0)
+		return err;
+	if (err == ACQ_CHIP_DOWN)
 		return 0;
-	s->next_temp_ns += ACQ_TEMP_INTERVAL_NS;
-	if (s->next_temp_ns <= now) /* after a stall: next one a second from now */
-		s->next_temp_ns = now + ACQ_TEMP_INTERVAL_NS;
-	t0 = time_mono_ns();
-	err = s->ops->read_temp(s->drv, &raw);
-	t1 = time_mono_ns();
+	if (err == ACQ_CHIP_REINIT) {
+		/* The chip stopped somewhere in the episode; configure discarded one frame. */
+		err = acct_gap(l->p->rec, &s->a, acq_episode_estimate(s) + 1, now,
+			       s->episode_reason, REC_GAP_ESTIMATED);
+		if (err < 0)
+			return err;
+		s->a.last_sample_ns = time_mono_ns();
+		ts->failed = false;
+		return 0;
+	}
+	err = acq_xfer(l, s, read_frame_op, &f, &t0, &t1, &retried, &rerr);
+	if (rerr)
+		return rerr;
 	if (err < 0) {
-		if (!sensor_err_is_transfer(err)) {
-			s->fatal_err = err;
-			return 0;
-		}
-		s->cnt.read_errors++;
-		return acq_sensor_read_failed(p->rec, s, p->bus_path, err, t1);
+		ts->failed = true;
+		return 0;
 	}
-	return rec_temp(p->rec, s->id, raw, t0 + (t1 - t0) / 2);
-}
-
-static const char *stop_name(uint16_t reason)
-{
-	switch (reason) {
-	case REC_STOP_DURATION: return "duration reached";
-	case REC_STOP_SIGINT: return "SIGINT";
-	case REC_STOP_SIGTERM: return "SIGTERM";
-	case REC_STOP_IO_ERROR: return "I/O error";
-	case REC_STOP_CHIP_ERROR: return "chip error";
-	}
-	return "?";
+	/* Timestamp: midpoint of the transfer that returned the data. */
+	return timer_frame(l, ts, &f, t0 + (t1 - t0) / 2, retried ? REC_SAMPLE_RETRIED : 0);
 }
 
 int acq_timer_run(const struct acq_params *p, struct acq_outcome *out)
@@ -86,11 +110,12 @@ int acq_timer_run(const struct acq_params *p, struct acq_outcome *out)
 	 * would alias (a sample read twice or skipped every 1/(eps*ODR) s); at 2x every sample is
 	 * seen at least once between two of its successors, and ZYXDR filters the repeats. */
 	const int64_t period = llround((double)NS_PER_SEC / (2.0 * p->rate_hz));
-	int64_t start, next, now;
+	struct timer_sensor ts[ACQ_MAX_SENSORS];
+	struct acq_loop l;
+	int64_t next, now;
 	char text[48];
 	int err = 0;
 
-	memset(out, 0, sizeof(*out));
 	/* Prime: one read per chip, discarded, so ZYXOW left over from samples produced before
 	 * acquisition started (bring-up of the other chip, file creation) is cleared and not
 	 * counted as loss; sequence numbers count samples produced from here on. A failure here is
@@ -98,18 +123,15 @@ int acq_timer_run(const struct acq_params *p, struct acq_outcome *out)
 	for (unsigned int i = 0; i < p->n_sensors; i++) {
 		struct imu_frame f;
 
-		(void)p->sensors[i].ops->read_frame(p->sensors[i].drv, &f);
+		(void)read_frame_op(&p->sensors[i], &f);
+		ts[i] = (struct timer_sensor){ .s = &p->sensors[i] };
 	}
-	start = time_mono_ns();
-	out->t_start_ns = start;
-	for (unsigned int i = 0; i < p->n_sensors; i++)
-		acq_sensor_start(&p->sensors[i], start);
 	snprintf(text, sizeof(text), "%s mode, %g Hz, poll %g Hz", acq_mode_name(p->mode), p->rate_hz,
 		 2.0 * p->rate_hz);
-	err = rec_event(p->rec, REC_SENSOR_NONE, REC_EVENT_START, start, text);
+	err = acq_begin(&l, p, out, text);
 
-	next = start;
-	while (!err) {
+	next = l.start_ns;
+	while (!err && !l.stop) {
 		next += period;
 		(void)time_sleep_until_mono(next); /* only EINVAL possible, deadline is valid */
 		now = time_mono_ns();
@@ -117,38 +139,19 @@ int acq_timer_run(const struct acq_params *p, struct acq_outcome *out)
 			next = now; /* host stall: resume from now instead of a burst of late ticks */
 
 		for (unsigned int i = 0; i < p->n_sensors && !err; i++)
-			err = poll_sensor(p, &p->sensors[i]);
+			err = poll_sensor(&l, &ts[i], now);
 		for (unsigned int i = 0; i < p->n_sensors && !err; i++)
-			err = poll_temp(p, &p->sensors[i], now);
-		if (err)
-			break;
-		for (unsigned int i = 0; i < p->n_sensors; i++) {
-			struct acq_sensor *s = &p->sensors[i];
+			err = acq_poll_temp(&l, &p->sensors[i], now);
+		if (!err)
+			err = acq_tail(&l, now);
+	}
+	for (unsigned int i = 0; i < p->n_sensors && !err; i++) {
+		bool pending;
 
-			if (s->fatal_err && !out->chip_err) {
-				out->chip_err = s->fatal_err;
-				out->stop_reason = REC_STOP_CHIP_ERROR;
-				log_msg("%s at 0x%02X on %s: fatal bus error: %s", s->chip, s->addr,
-					p->bus_path, strerror(-s->fatal_err));
-			}
-		}
-		if (out->chip_err)
-			break;
-		err = rec_tick(p->rec, now);
-		if (err)
-			break;
-		if (acq_check_signal(p->sigfd, &out->stop_reason) > 0)
-			break;
-		if (p->duration_ns > 0 && now - start >= p->duration_ns) {
-			out->stop_reason = REC_STOP_DURATION;
-			break;
-		}
+		err = acq_recover_finish(&l, &p->sensors[i], time_mono_ns(), &pending);
+		if (!err && pending)
+			err = acct_gap(p->rec, &p->sensors[i].a, acq_episode_estimate(&p->sensors[i]),
+				       time_mono_ns(), p->sensors[i].episode_reason, REC_GAP_ESTIMATED);
 	}
-	out->t_stop_ns = time_mono_ns();
-	if (err) {
-		out->stop_reason = REC_STOP_IO_ERROR;
-		return err;
-	}
-	return rec_event(p->rec, REC_SENSOR_NONE, REC_EVENT_STOP, out->t_stop_ns,
-			 stop_name(out->stop_reason));
+	return acq_end(&l, err);
 }

@@ -7,16 +7,17 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <sys/random.h>
 #include <sys/signalfd.h>
 #include <unistd.h>
 
 #include "acq.h"
 #include "cli.h"
-#include "fxas21002c.h"
+#include "acq_fifo.h"
+#include "chips.h"
 #include "gpio.h"
 #include "i2c_dev.h"
 #include "log.h"
-#include "mma8451q.h"
 #include "outpath.h"
 #include "recorder.h"
 #include "selftest.h"
@@ -51,21 +52,62 @@ static _Noreturn void die_chip(const char *chip, uint8_t addr, const char *bus, 
 	die(EXIT_SETUP, "%s at 0x%02X on %s: %s failed: %s", chip, addr, bus, step, strerror(-err));
 }
 
+/* The INT line of one chip, opened before privileges are dropped; NULL when not wired. */
+static struct gpio_line *open_int_line(const struct cli_int_line *spec, bool active_high,
+				       const char *chip)
+{
+	struct gpio_line *line;
+	char msg[256];
+	int err;
+
+	if (!spec->wired)
+		return NULL;
+	err = gpio_line_open(spec->chip, spec->line, active_high, "imulogd", &line, msg, sizeof(msg));
+	if (err < 0)
+		die(EXIT_SETUP, "%s INT line: %s", chip, msg);
+	return line;
+}
+
+/* Time of a 7-byte frame read on this bus, ns: from the best of three 1-byte reads (39 bus
+ * clocks) scaled to the frame's 93 (docs/imulogd.md, "Timestamp bounds"). */
+static int64_t frame_read_ns(const struct xport *xp, uint8_t addr, uint8_t reg /* harmless to read */)
+{
+	int64_t best = INT64_MAX;
+
+	for (int i = 0; i < 3; i++) {
+		uint8_t v;
+		int64_t t0 = time_mono_ns();
+
+		if (xport_read_reg(xp, addr, reg, &v) == 0 && time_mono_ns() - t0 < best)
+			best = time_mono_ns() - t0;
+	}
+	return best == INT64_MAX ? 0 : best * 93 / 39;
+}
+
+static uint64_t random_id(void)
+{
+	uint64_t id = 0;
+
+	while (getrandom(&id, sizeof(id), 0) != (ssize_t)sizeof(id))
+		if (errno != EINTR)
+			die_errno(EXIT_INTERNAL, -errno, "getrandom");
+	return id;
+}
+
 int main(int argc, char **argv)
 {
 	struct cli_config cfg;
 	char msg[512], path[PATH_MAX];
 	struct i2c_dev bus;
-	struct fxas_state gyro;
-	struct mma_state accel;
-	struct rec_sensor desc[2];
-	struct acq_sensor acq[2];
-	struct rec_end ends[2];
+	struct chip chips[ACQ_MAX_SENSORS];
+	struct rec_sensor desc[ACQ_MAX_SENSORS];
+	struct acq_sensor acq[ACQ_MAX_SENSORS];
+	struct rec_end ends[ACQ_MAX_SENSORS];
 	struct acq_params ap;
 	struct acq_outcome out;
 	struct rec *rec;
 	sigset_t sigs;
-	unsigned int n = 0;
+	unsigned int n = 0, wm;
 	int sigfd, err, rerr;
 
 	/* 1. Parse and validate. */
@@ -114,54 +156,53 @@ int main(int argc, char **argv)
 		die(EXIT_SETUP, "%s", msg);
 	}
 
-	/* 4. Probe, reset and configure each chip (datasheet order; see the drivers). */
+	/* 4. Probe, reset and configure each chip (datasheet order; see the drivers), with the
+	 *    FIFO and interrupts the mode needs; open their INT lines. */
+	wm = cfg.fifo_watermark ? cfg.fifo_watermark : acq_fifo_default_watermark(cfg.rate_hz);
 	memset(desc, 0, sizeof(desc));
 	memset(acq, 0, sizeof(acq));
-	if (cfg.use_gyro) {
-		struct fxas_config gc = { .addr = cfg.gyro_addr, .range_dps = cfg.gyro_range_dps,
-					  .odr_hz = cfg.rate_hz };
+	for (unsigned int k = 0; k < 2; k++) {
+		const bool gyro = k == 0;
+		const struct cli_int_line *irq = gyro ? &cfg.gyro_int : &cfg.accel_int;
+		struct chip *c = &chips[n];
+		const char *step, *warning;
 
-		err = fxas_probe(&gyro, i2c_dev_xport(&bus), &gc);
+		if (gyro ? !cfg.use_gyro : !cfg.use_accel)
+			continue;
+		*c = (struct chip){ .drv = gyro ? &chip_driver_fxas21002c : &chip_driver_mma8451q };
+		if (cfg.mode == ACQ_MODE_DRDY && !irq->wired)
+			die(EXIT_USAGE, "--mode drdy needs the %s's data-ready line: --%s-int CHIP:LINE",
+			    c->drv->name, gyro ? "gyro" : "accel");
+		c->cfg = (struct chip_config){
+			.addr = gyro ? cfg.gyro_addr : cfg.accel_addr,
+			.range = gyro ? cfg.gyro_range_dps : cfg.accel_range_g,
+			.odr_hz = cfg.rate_hz,
+			.acq = { .fifo_watermark = cfg.mode == ACQ_MODE_FIFO ? (uint8_t)wm : 0,
+				 .int_drdy = cfg.mode == ACQ_MODE_DRDY,
+				 .int_fifo = cfg.mode == ACQ_MODE_FIFO && irq->wired,
+				 .int_pin = (uint8_t)(irq->pin ? irq->pin : 1),
+				 .int_active_high = cfg.int_active_high },
+		};
+		if (cfg.mode != ACQ_MODE_TIMER)
+			acq[n].irq = open_int_line(irq, cfg.int_active_high, c->drv->name);
+		err = chip_bring_up(c, i2c_dev_xport(&bus), &step);
 		if (err < 0)
-			die_chip("FXAS21002C", gc.addr, cfg.bus_path, "probe", err, &gyro.fault);
-		if (gyro.engineering_sample)
-			log_msg("warning: FXAS21002C at 0x%02X on %s: WHO_AM_I 0x%02X (engineering sample)",
-				gc.addr, cfg.bus_path, gyro.who_am_i);
-		err = fxas_reset(&gyro);
-		if (err < 0)
-			die_chip("FXAS21002C", gc.addr, cfg.bus_path, "soft reset", err, &gyro.fault);
-		err = fxas_configure(&gyro);
-		if (err < 0)
-			die_chip("FXAS21002C", gc.addr, cfg.bus_path, "configuration", err, &gyro.fault);
-		fxas_get_info(&gyro, &desc[n].info);
-		desc[n].i2c_addr = gc.addr;
-		acq[n] = (struct acq_sensor){ .id = (uint8_t)n, .chip = "FXAS21002C", .addr = gc.addr,
-					      .odr_hz = cfg.rate_hz, .ops = &fxas_sensor_ops,
-					      .drv = &gyro };
+			die_chip(c->drv->name, c->cfg.addr, cfg.bus_path, step, err, chip_fault(c));
+		warning = c->drv->probe_warning(chip_state(c));
+		if (warning)
+			log_msg("warning: %s at 0x%02X on %s: %s", c->drv->name, c->cfg.addr,
+				cfg.bus_path, warning);
+		chip_get_info(c, &desc[n].info);
+		desc[n].i2c_addr = c->cfg.addr;
+		desc[n].i2c_bus = cfg.bus_num;
+		acq_describe(cfg.mode, cfg.rate_hz, c->cfg.acq.fifo_watermark, acq[n].irq != NULL,
+			     frame_read_ns(i2c_dev_xport(&bus), c->cfg.addr, 0x0D), &desc[n]);
+		acq[n].a = (struct acct){ .id = (uint8_t)n, .chip = c->drv->name, .addr = c->cfg.addr,
+					  .bus_path = cfg.bus_path, .odr_hz = cfg.rate_hz };
+		acq[n].chip = c;
+		acq[n].xp = i2c_dev_xport(&bus);
 		n++;
 	}
-	if (cfg.use_accel) {
-		struct mma_config mc = { .addr = cfg.accel_addr, .range_g = cfg.accel_range_g,
-					 .odr_hz = cfg.rate_hz };
-
-		err = mma_probe(&accel, i2c_dev_xport(&bus), &mc);
-		if (err < 0)
-			die_chip("MMA8451Q", mc.addr, cfg.bus_path, "probe", err, &accel.fault);
-		err = mma_reset(&accel);
-		if (err < 0)
-			die_chip("MMA8451Q", mc.addr, cfg.bus_path, "soft reset", err, &accel.fault);
-		err = mma_configure(&accel);
-		if (err < 0)
-			die_chip("MMA8451Q", mc.addr, cfg.bus_path, "configuration", err, &accel.fault);
-		mma_get_info(&accel, &desc[n].info);
-		desc[n].i2c_addr = mc.addr;
-		acq[n] = (struct acq_sensor){ .id = (uint8_t)n, .chip = "MMA8451Q", .addr = mc.addr,
-					      .odr_hz = cfg.rate_hz, .ops = &mma_sensor_ops,
-					      .drv = &accel };
-		n++;
-	}
-	for (unsigned int i = 0; i < n; i++)
-		desc[i].i2c_bus = cfg.bus_num;
 
 	/* 4b. Devices open: real-time scheduling, memory lock, then drop root (sysops.h). */
 	if (sysops_apply_sched(&cfg, msg, sizeof(msg)) < 0 ||
@@ -176,6 +217,11 @@ int main(int argc, char **argv)
 	hdr.daemon_version = "imulogd " IMULOG_VERSION;
 	hdr.n_sensors = n;
 	hdr.sensors = desc;
+	hdr.file_id = random_id();
+	hdr.recording_id = hdr.file_id;
+	hdr.segment_index = 0;
+	struct rec_opts ropts = { .fsync_interval_ns = cfg.fsync_interval_ns };
+
 	rec = NULL;
 	for (unsigned int attempt = 0; !rec && attempt < OUT_ATTEMPTS; attempt++) {
 		bool is_dir;
@@ -188,7 +234,7 @@ int main(int argc, char **argv)
 			die(EXIT_OUTPUT, "the folder of output file %s does not exist", cfg.out);
 		if (err < 0)
 			die_errno(EXIT_OUTPUT, err, "cannot create output file in %s", cfg.out);
-		rec = rec_open(path, &hdr, NULL, &err);
+		rec = rec_open(path, &hdr, &ropts, &err);
 		if (!rec && !(err == -EEXIST && is_dir)) { /* directory mode: take the next name */
 			if (err == -EEXIST)
 				die(EXIT_OUTPUT, "output file %s already exists (refusing to overwrite it)",
@@ -203,30 +249,38 @@ int main(int argc, char **argv)
 	fflush(stdout);
 
 	/* 6. Record until the duration, a signal, or a fatal error. */
-	ap = (struct acq_params){ .mode = cfg.mode, .rate_hz = cfg.rate_hz,
-				  .duration_ns = cfg.duration_ns, .sigfd = sigfd, .rec = rec,
-				  .bus_path = cfg.bus_path, .quiet = cfg.quiet, .sensors = acq,
-				  .n_sensors = n };
-	if (!cfg.quiet)
-		log_msg("%s mode, %g Hz, %u sensor%s (libgpiod %s)%s", acq_mode_name(cfg.mode),
-			cfg.rate_hz, n, n == 1 ? "" : "s", gpio_lib_version(),
+	ap = (struct acq_params){ .mode = cfg.mode, .rate_hz = cfg.rate_hz, .fifo_watermark = wm,
+				  .duration_ns = cfg.duration_ns,
+				  .status_interval_ns = cfg.status_interval_ns, .sigfd = sigfd,
+				  .rec = rec, .bus_path = cfg.bus_path, .quiet = cfg.quiet,
+				  .sensors = acq, .n_sensors = n };
+	if (!cfg.quiet) {
+		char how[64] = "";
+
+		if (cfg.mode == ACQ_MODE_FIFO)
+			snprintf(how, sizeof(how), ", watermark %u%s", wm,
+				 acq[0].irq ? "" : " (drained on a timer)");
+		log_msg("%s mode, %g Hz%s, %u sensor%s (libgpiod %s)%s", acq_mode_name(cfg.mode),
+			cfg.rate_hz, how, n, n == 1 ? "" : "s", gpio_lib_version(),
 			cfg.duration_ns ? "" : "; stop with Ctrl-C or SIGTERM");
+	}
 	rerr = acq_run(&ap, &out);
 
 	/* 7. Close: flush, END records, fsync, close (after a write error: just close). */
 	for (unsigned int i = 0; i < n; i++)
-		ends[i] = (struct rec_end){ .recorded = acq[i].cnt.recorded, .lost = acq[i].cnt.lost,
-					    .read_errors = acq[i].cnt.read_errors,
-					    .retries = acq[i].cnt.retries };
+		ends[i] = (struct rec_end){ .recorded = acq[i].a.cnt.recorded,
+					    .lost = acq[i].a.cnt.lost,
+					    .read_errors = acq[i].a.cnt.read_errors,
+					    .retries = acq[i].a.cnt.retries };
 	err = rec_close(rec, ends, out.stop_reason, time_mono_ns());
 	if (!rerr)
 		rerr = err;
 
 	/* 8. Leave the chips in Standby (best effort) and release the bus. */
-	if (cfg.use_gyro)
-		(void)fxas_standby(&gyro);
-	if (cfg.use_accel)
-		(void)mma_standby(&accel);
+	for (unsigned int i = 0; i < n; i++) {
+		(void)chip_standby(&chips[i]);
+		gpio_line_close(acq[i].irq);
+	}
 	i2c_dev_close(&bus);
 	close(sigfd);
 
@@ -235,12 +289,23 @@ int main(int argc, char **argv)
 			path, strerror(-rerr));
 		return EXIT_IO;
 	}
-	if (!cfg.quiet)
-		for (unsigned int i = 0; i < n; i++)
-			log_msg("%s: recorded %u, lost %u, read errors %u, retries %u", acq[i].chip,
-				acq[i].cnt.recorded, acq[i].cnt.lost, acq[i].cnt.read_errors,
-				acq[i].cnt.retries);
+	for (unsigned int i = 0; i < n && !cfg.quiet; i++) {
+		const struct acct_counters *c = &acq[i].a.cnt;
+
+		log_msg("%s: recorded %u, lost %u (overflow %u, overwrite %u, read errors %u, reset %u, "
+			"unplug %u, stall %u, backlog %u; %u estimated), transfer errors %u, retries %u, "
+			"re-initialisations %u", acq[i].a.chip, c->recorded, c->lost,
+			c->lost_by_reason[REC_GAP_FIFO_OVERFLOW], c->lost_by_reason[REC_GAP_OVERWRITE],
+			c->lost_by_reason[REC_GAP_READ_ERROR], c->lost_by_reason[REC_GAP_CHIP_RESET],
+			c->lost_by_reason[REC_GAP_UNPLUG], c->lost_by_reason[REC_GAP_HOST_STALL],
+			c->lost_by_reason[REC_GAP_WRITER_BACKLOG], c->lost_estimated, c->read_errors,
+			c->retries, c->recoveries);
+	}
 	if (out.chip_err)
 		return EXIT_SETUP;
+	if (out.silent) {
+		log_msg("a sensor went silent during the recording (see the warnings above)");
+		return EXIT_SETUP;
+	}
 	return EXIT_OK;
 }

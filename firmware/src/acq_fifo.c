@@ -1,0 +1,452 @@
+/* acq_fifo.c - the FIFO mode (see acq_fifo.h; docs/imulogd.md "FIFO mode"). */
+#include "acq_fifo.h"
+
+#include <errno.h>
+#include <math.h>
+#include <poll.h>
+#include <stdio.h>
+#include <string.h>
+
+#include "acq_recover.h"
+#include "timeutil.h"
+#include "tsfit.h"
+
+/* Samples are stamped this many drains after their own: the fit then has observations on both
+ * sides of them (a smoother, not a predictor), at the cost of ~0.1 s latency. */
+#define FIFO_LAG_DRAINS 8
+#define FIFO_PEND_MAX (SENSOR_FIFO_DEPTH * (FIFO_LAG_DRAINS + 2))
+#define FIFO_EDGES_MAX 16
+/* An INT-driven chip with no edge for this many watermark periods is drained on a timer (a
+ * missed edge, or a chip that reset and has its interrupts off). */
+#define FIFO_WATCHDOG_PERIODS 3
+/* Bus clocks before the first data byte of a burst [S addr+W reg][Sr addr+R data...] P: F_STATUS
+ * and F_CNT are latched there (1 + 9 + 9 + 1 + 9), of 30 + 9·len clocks in all. */
+#define FIFO_LATCH_CLOCKS 29.0
+#define FIFO_BACKOFF_MIN_NS (1 * NS_PER_MS)
+#define FIFO_GOLDEN 0.6180339887498949
+
+struct pend {
+	int64_t k;          /* run index */
+	int16_t raw[3];
+	uint16_t flags;
+	uint64_t drain;
+};
+
+struct fifo_sensor {
+	struct acq_sensor *s;
+	unsigned int wm;
+	double period_ns;        /* nominal sample period */
+	int64_t drain_ns;        /* timer drain interval: wm periods */
+	struct tsfit fit;
+	uint32_t seq0;           /* sequence number of run index 0 */
+	int64_t taken;           /* run index of the next sample to take from the FIFO */
+	int64_t next_edge_k;     /* run index of the sample the next watermark edge marks */
+	int64_t prev_latch_ns;
+	int64_t next_base_ns;    /* undithered timer deadline */
+	int64_t next_drain_ns;   /* timer drain, or the INT watchdog */
+	int64_t backoff_ns;
+	uint64_t drain_no;
+	int64_t edges[FIFO_EDGES_MAX];
+	unsigned int n_edges;
+	struct pend pend[FIFO_PEND_MAX];
+	unsigned int pend_head, pend_n;
+	int64_t last_stamp_ns;
+	bool seq_warned;
+};
+
+struct fifo_read {
+	unsigned int want;
+	struct fifo_burst b;
+};
+
+unsigned int acq_fifo_default_watermark(double odr_hz)
+{
+	double room = SENSOR_FIFO_DEPTH - ceil((double)ACQ_FIFO_STALL_BUDGET_NS * odr_hz / 1e9) - 1;
+
+	if (room > ACQ_FIFO_MAX_WATERMARK)
+		return ACQ_FIFO_MAX_WATERMARK;
+	return room < 1 ? 1 : (unsigned int)room;
+}
+
+int64_t acq_fifo_ts_bound_ns(double odr_hz, bool edge)
+{
+	/* Edge: interrupt latency (assumed <= 100 us on a Pi-class board, unverified) + the fit.
+	 * Timer drains: the fit of brackets one sample period wide: a quarter period + 100 us. */
+	return edge ? 100 * NS_PER_US : llround(0.25e9 / odr_hz) + 100 * NS_PER_US;
+}
+
+static int read_fifo_op(struct acq_sensor *s, void *arg)
+{
+	struct fifo_read *r = arg;
+
+	return s->chip->drv->ops->read_fifo(chip_state(s->chip), r->want, &r->b);
+}
+
+/* Stamp and account the pending samples of drains up to `upto` (all of them for UINT64_MAX). */
+static int emit(struct acq_loop *l, struct fifo_sensor *fs, uint64_t upto)
+{
+	struct acq_sensor *s = fs->s;
+
+	while (fs->pend_n) {
+		struct pend *q = &fs->pend[fs->pend_head];
+		int64_t t;
+		int err;
+
+		if (q->drain > upto)
+			break;
+		t = tsfit_at(&fs->fit, q->k);
+		if (t <= fs->last_stamp_ns)
+			t = fs->last_stamp_ns + 1; /* a refit moved the line back: stay monotonic */
+		if (s->a.next_seq != fs->seq0 + (uint32_t)q->k && !fs->seq_warned) {
+			log_msg("%s: internal: sample %lld numbered %u, expected %u (please report)",
+				s->a.chip, (long long)q->k, s->a.next_seq, fs->seq0 + (uint32_t)q->k);
+			fs->seq_warned = true;
+		}
+		err = acct_sample(l->p->rec, &s->a, q->raw, t, q->flags);
+		if (err < 0)
+			return err;
+		fs->last_stamp_ns = t;
+		fs->pend_head = (fs->pend_head + 1) % FIFO_PEND_MAX;
+		fs->pend_n--;
+	}
+	return 0;
+}
+
+static int push(struct acq_loop *l, struct fifo_sensor *fs, const struct fifo_burst *b,
+		uint16_t flags)
+{
+	for (unsigned int i = 0; i < b->n; i++) {
+		struct pend *q;
+
+		if (fs->pend_n == FIFO_PEND_MAX) { /* cannot happen with FIFO_PEND_MAX; be safe */
+			int err = emit(l, fs, fs->drain_no);
+
+			if (err < 0)
+				return err;
+		}
+		q = &fs->pend[(fs->pend_head + fs->pend_n) % FIFO_PEND_MAX];
+		q->k = fs->taken + i;
+		memcpy(q->raw, b->raw[i], sizeof(q->raw));
+		q->flags = flags;
+		q->drain = fs->drain_no;
+		fs->pend_n++;
+	}
+	return 0;
+}
+
+/* A new run of the chip (start, or after re-initialisation). */
+static void new_run(struct fifo_sensor *fs, int64_t now)
+{
+	fs->seq0 = fs->s->a.next_seq;
+	fs->taken = 0;
+	fs->next_edge_k = fs->wm - 1;
+	fs->prev_latch_ns = now;
+	fs->next_base_ns = now + fs->drain_ns;
+	fs->next_drain_ns = fs->s->irq ? now + FIFO_WATCHDOG_PERIODS * fs->drain_ns : fs->next_base_ns;
+	fs->n_edges = 0;
+	tsfit_reset(&fs->fit, fs->period_ns);
+}
+
+/* Samples produced from run index `taken` until the chip stopped in the episode. */
+static uint32_t episode_count(const struct fifo_sensor *fs)
+{
+	const struct acq_sensor *s = fs->s;
+	int64_t mid = s->episode_lo_ns + (s->episode_hi_ns - s->episode_lo_ns) / 2;
+	int64_t n;
+
+	if (tsfit_empty(&fs->fit))
+		return acq_episode_estimate(s);
+	n = tsfit_index_at(&fs->fit, mid) - fs->taken + 1;
+	return n > 0 ? (uint32_t)n : 0;
+}
+
+static int account_episode(struct acq_loop *l, struct fifo_sensor *fs, int64_t now)
+{
+	int err = emit(l, fs, UINT64_MAX);
+
+	if (err < 0)
+		return err;
+	return acct_gap(l->p->rec, &fs->s->a, episode_count(fs), now, fs->s->episode_reason,
+			REC_GAP_ESTIMATED);
+}
+
+static void schedule(struct fifo_sensor *fs, int64_t now)
+{
+	if (fs->s->irq) {
+		fs->next_drain_ns = now + FIFO_WATCHDOG_PERIODS * fs->drain_ns;
+		return;
+	}
+	fs->next_base_ns += fs->drain_ns;
+	if (fs->next_base_ns <= now)
+		fs->next_base_ns = now + fs->drain_ns; /* after a stall: no burst of late drains */
+	/* Dither the deadline over one sample period (golden-ratio sequence), so the drains meet the
+	 * chip's samples at every phase and the brackets average to their middle. */
+	fs->next_drain_ns = fs->next_base_ns +
+			    llround((fmod((double)fs->drain_no * FIFO_GOLDEN, 1.0) - 0.5) * fs->period_ns);
+}
+
+/* Samples present now, as the model predicts. */
+static int64_t predicted(const struct fifo_sensor *fs, int64_t now)
+{
+	if (tsfit_empty(&fs->fit))
+		return (int64_t)floor((double)(now - fs->prev_latch_ns) / fs->period_ns);
+	return tsfit_index_at(&fs->fit, now) - fs->taken + 1;
+}
+
+/* The first edge at or after the previous drain's latch (the assertion the drain serves). */
+static bool take_edge(struct fifo_sensor *fs, int64_t *t_edge)
+{
+	bool found = false;
+
+	for (unsigned int i = 0; i < fs->n_edges && !found; i++) {
+		if (fs->edges[i] >= fs->prev_latch_ns) {
+			*t_edge = fs->edges[i];
+			found = true;
+		}
+	}
+	fs->n_edges = 0;
+	return found;
+}
+
+/* Read the rest of an overflowed FIFO (it held 32 from run index taken_before). */
+static int drain_rest(struct acq_loop *l, struct fifo_sensor *fs, unsigned int remaining,
+		      uint16_t flags)
+{
+	while (remaining > 0) {
+		struct fifo_read r = { .want = remaining };
+		int64_t t0, t1;
+		bool retried;
+		int err, rerr;
+
+		err = acq_xfer(l, fs->s, read_fifo_op, &r, &t0, &t1, &retried, &rerr);
+		if (rerr)
+			return rerr;
+		if (err < 0 || r.b.n == 0)
+			return 0; /* what is not read is counted lost with the overflow */
+		if (r.b.n > remaining)
+			r.b.n = remaining;
+		err = push(l, fs, &r.b, flags);
+		if (err < 0)
+			return err;
+		err = rec_drain(l->p->rec, fs->s->a.id, fs->seq0 + (uint32_t)fs->taken,
+				(uint16_t)r.b.n, (uint8_t)r.b.count,
+				r.b.overflow ? REC_DRAIN_OVERFLOW : 0, t0, t1, 0);
+		if (err < 0 && err != -ENOBUFS)
+			return err;
+		fs->taken += r.b.n;
+		remaining -= r.b.n;
+	}
+	return 0;
+}
+
+static int drain(struct acq_loop *l, struct fifo_sensor *fs, int64_t now, bool final)
+{
+	struct acq_sensor *s = fs->s;
+	struct fifo_read r;
+	int64_t t0, t1, latch, t_edge = 0, pred;
+	bool retried, edge;
+	uint16_t flags;
+	unsigned int level;
+	int err, rerr;
+
+	err = acq_recover_poll(l, s, now);
+	if (err < 0)
+		return err;
+	if (err == ACQ_CHIP_DOWN) {
+		fs->next_drain_ns = s->next_probe_ns;
+		return 0;
+	}
+	if (err == ACQ_CHIP_REINIT) {
+		err = account_episode(l, fs, now);
+		new_run(fs, time_mono_ns());
+		return err;
+	}
+	edge = take_edge(fs, &t_edge);
+	pred = predicted(fs, now);
+	/* Ask for one sample fewer than predicted: a sample that arrives during the burst must not be
+	 * read past F_CNT and thrown away. An edge says at least wm are there. */
+	if (final)
+		pred += 2;
+	else
+		pred -= 1;
+	if (edge && pred < (int64_t)fs->wm)
+		pred = fs->wm;
+	r.want = pred < 1 ? 1 : pred > SENSOR_FIFO_DEPTH ? SENSOR_FIFO_DEPTH : (unsigned int)pred;
+
+	err = acq_xfer(l, s, read_fifo_op, &r, &t0, &t1, &retried, &rerr);
+	if (rerr)
+		return rerr;
+	if (err < 0) {
+		/* bounded backoff: 1 ms, doubling, at most one drain interval */
+		fs->backoff_ns = fs->backoff_ns ? 2 * fs->backoff_ns : FIFO_BACKOFF_MIN_NS;
+		if (fs->backoff_ns > fs->drain_ns)
+			fs->backoff_ns = fs->drain_ns;
+		fs->next_drain_ns = t1 + fs->backoff_ns;
+		return 0;
+	}
+	fs->backoff_ns = 0;
+	latch = t0 + llround((double)(t1 - t0) * FIFO_LATCH_CLOCKS / (30.0 + 9.0 * (1 + 6 * r.want)));
+	fs->drain_no++;
+	if (r.b.count == 0 && !r.b.overflow) {
+		/* Nothing, where samples were due for three watermark periods: reset, or no clock. */
+		if ((double)(latch - s->last_data_ns) > FIFO_WATCHDOG_PERIODS * (double)fs->drain_ns)
+			acq_recover_suspect(s, now);
+		fs->prev_latch_ns = latch;
+		schedule(fs, now);
+		return 0;
+	}
+	s->last_data_ns = latch;
+
+	/* The observation: a watermark edge is the instant of sample next_edge_k; a timer drain
+	 * brackets sample taken + count - 1 in (latch - P, latch]. */
+	if (edge && fs->next_edge_k < fs->taken + (int64_t)r.b.count)
+		(void)tsfit_add(&fs->fit, fs->next_edge_k, t_edge);
+	else if (!s->irq && !r.b.overflow)
+		(void)tsfit_add(&fs->fit, fs->taken + r.b.count - 1,
+				latch - llround(0.5 * fs->fit.period_ns));
+
+	flags = REC_SAMPLE_TS_RECONSTRUCTED | (retried ? REC_SAMPLE_RETRIED : 0);
+	err = push(l, fs, &r.b, flags);
+	if (err < 0)
+		return err;
+	err = rec_drain(l->p->rec, s->a.id, fs->seq0 + (uint32_t)fs->taken, (uint16_t)r.b.n,
+			(uint8_t)r.b.count,
+			(uint8_t)((r.b.overflow ? REC_DRAIN_OVERFLOW : 0) | (edge ? REC_DRAIN_EDGE : 0)),
+			t0, t1, edge ? t_edge : 0);
+	if (err < 0 && err != -ENOBUFS)
+		return err;
+	fs->taken += r.b.n;
+	level = r.b.count - r.b.n;
+
+	if (r.b.overflow) {
+		/* Stop mode: the FIFO kept the 32 samples after the last drain and discarded the
+		 * ones produced while it was full, until this burst's latch. */
+		int64_t h;
+		uint32_t lost;
+
+		err = drain_rest(l, fs, SENSOR_FIFO_DEPTH - r.b.n, flags);
+		if (!err)
+			err = emit(l, fs, UINT64_MAX);
+		if (err < 0)
+			return err;
+		h = tsfit_empty(&fs->fit)
+			    ? fs->taken - 1 + llround((double)(latch - fs->prev_latch_ns) / fs->period_ns) -
+				      SENSOR_FIFO_DEPTH
+			    : tsfit_index_at(&fs->fit, latch);
+		lost = h - fs->taken + 1 >= 1 ? (uint32_t)(h - fs->taken + 1) : 1;
+		err = acct_gap(l->p->rec, &s->a, lost, latch, REC_GAP_FIFO_OVERFLOW, REC_GAP_ESTIMATED);
+		if (err < 0)
+			return err;
+		fs->taken += lost;
+		level = 0;
+	}
+	fs->next_edge_k = level < fs->wm ? fs->taken + fs->wm - 1 : fs->taken + level;
+	fs->prev_latch_ns = latch;
+	schedule(fs, now);
+	return emit(l, fs, fs->drain_no >= FIFO_LAG_DRAINS ? fs->drain_no - FIFO_LAG_DRAINS : 0);
+}
+
+static int read_edges(struct fifo_sensor *fs, int64_t now)
+{
+	int64_t t[FIFO_EDGES_MAX];
+	int n = gpio_line_read(fs->s->irq, t, FIFO_EDGES_MAX, now);
+
+	if (n < 0)
+		return n;
+	for (int i = 0; i < n; i++) {
+		if (fs->n_edges == FIFO_EDGES_MAX) { /* keep the oldest: the one a drain serves */
+			break;
+		}
+		fs->edges[fs->n_edges++] = t[i];
+	}
+	return n;
+}
+
+int acq_fifo_run(const struct acq_params *p, struct acq_outcome *out)
+{
+	struct fifo_sensor fs[ACQ_MAX_SENSORS];
+	struct pollfd pfd[1 + ACQ_MAX_SENSORS];
+	struct acq_loop l;
+	char text[48];
+	int err;
+
+	memset(fs, 0, sizeof(fs));
+	for (unsigned int i = 0; i < p->n_sensors; i++) {
+		struct fifo_read r = { .want = SENSOR_FIFO_DEPTH };
+
+		fs[i].s = &p->sensors[i];
+		fs[i].wm = p->fifo_watermark;
+		fs[i].period_ns = 1e9 / p->sensors[i].a.odr_hz;
+		fs[i].drain_ns = llround(fs[i].wm * fs[i].period_ns);
+		/* Prime: empty the FIFO of what bring-up left in it; seq 0 is the first sample after. */
+		(void)read_fifo_op(fs[i].s, &r);
+	}
+	snprintf(text, sizeof(text), "fifo mode, %g Hz, watermark %u", p->rate_hz, p->fifo_watermark);
+	err = acq_begin(&l, p, out, text);
+	for (unsigned int i = 0; i < p->n_sensors; i++)
+		new_run(&fs[i], l.start_ns);
+
+	while (!err && !l.stop) {
+		int64_t wake = acq_deadline(&l), now, dt;
+		unsigned int nfd = 0;
+		int map[1 + ACQ_MAX_SENSORS];
+		struct timespec ts;
+
+		for (unsigned int i = 0; i < p->n_sensors; i++) {
+			if (fs[i].next_drain_ns < wake)
+				wake = fs[i].next_drain_ns;
+			if (p->sensors[i].chip->drv->ops->read_temp && p->sensors[i].next_temp_ns < wake)
+				wake = p->sensors[i].next_temp_ns;
+		}
+		pfd[nfd] = (struct pollfd){ .fd = p->sigfd, .events = POLLIN };
+		map[nfd++] = -1;
+		for (unsigned int i = 0; i < p->n_sensors; i++) {
+			if (!p->sensors[i].irq)
+				continue;
+			pfd[nfd] = (struct pollfd){ .fd = gpio_line_fd(p->sensors[i].irq), .events = POLLIN };
+			map[nfd++] = (int)i;
+		}
+		now = time_mono_ns();
+		dt = wake > now ? wake - now : 0;
+		ts = ns_to_ts(dt);
+		if (ppoll(pfd, nfd, &ts, NULL) < 0 && errno != EINTR) {
+			err = -errno;
+			break;
+		}
+		now = time_mono_ns();
+		for (unsigned int j = 1; j < nfd && !err; j++) {
+			if (!(pfd[j].revents & POLLIN))
+				continue;
+			err = read_edges(&fs[map[j]], now);
+			if (err > 0)
+				err = 0;
+			if (err == -EPROTO) {
+				log_msg("%s: GPIO line %s reports event times not on CLOCK_MONOTONIC "
+					"(Linux < 5.7): use --mode fifo without an INT line",
+					p->sensors[map[j]].a.chip, gpio_line_name(p->sensors[map[j]].irq));
+				p->sensors[map[j]].fatal_err = -EPROTO;
+				err = 0;
+			}
+		}
+		for (unsigned int i = 0; i < p->n_sensors && !err; i++)
+			if (fs[i].n_edges || now >= fs[i].next_drain_ns)
+				err = drain(&l, &fs[i], now, false);
+		for (unsigned int i = 0; i < p->n_sensors && !err; i++)
+			err = acq_poll_temp(&l, &p->sensors[i], now);
+		if (!err)
+			err = acq_tail(&l, now);
+	}
+	for (unsigned int i = 0; i < p->n_sensors && !err; i++) {
+		bool pending;
+
+		if (!p->sensors[i].lost && !p->sensors[i].fatal_err)
+			err = drain(&l, &fs[i], time_mono_ns(), true);
+		if (!err)
+			err = emit(&l, &fs[i], UINT64_MAX);
+		if (!err)
+			err = acq_recover_finish(&l, &p->sensors[i], time_mono_ns(), &pending);
+		if (!err && pending)
+			err = account_episode(&l, &fs[i], time_mono_ns());
+	}
+	return acq_end(&l, err);
+}
