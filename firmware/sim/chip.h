@@ -93,4 +93,65 @@ static inline int chip_int_electrical(bool asserted, bool ipol)
 	return asserted == ipol ? 1 : 0;
 }
 
+/* ---- what a model keeps across a power cycle (the chip_ops `reset`) -------------------- */
+
+/* The fault hooks' state and the run counter: they model the fault and the RNG stream, not
+ * the chip, so a reset keeps them. */
+struct chip_hooks {
+	uint64_t run;      /* active-run counter (RNG stream) */
+	int who_override;  /* WHO_AM_I value of the set_who_am_i hook, -1 = the configured one */
+	bool stuck;        /* set_stuck: outputs and FIFO repeat the last produced sample */
+};
+
+static inline void chip_hooks_init(struct chip_hooks *h)
+{
+	h->run = 0;
+	h->who_override = -1;
+	h->stuck = false;
+}
+
+/* WHO_AM_I as read: the override, else the configured value. */
+static inline uint8_t chip_hooks_who_am_i(const struct chip_hooks *h, uint8_t configured)
+{
+	return h->who_override >= 0 ? (uint8_t)h->who_override : configured;
+}
+
+/* The set_who_am_i hook: value < 0 restores the configured one. */
+static inline void chip_hooks_set_who_am_i(struct chip_hooks *h, int value)
+{
+	h->who_override = value < 0 ? -1 : (value & 0xFF);
+}
+
+/* Saved over a power cycle: the hooks, the scene's time origin (ns) and the pins' levels and
+ * listener (the pins then go back to idle through the model's own pin sync). */
+struct chip_power_keep {
+	struct chip_hooks hooks;
+	int64_t origin_ns;
+	int int_pin[2];
+	chip_int_fn int_cb;
+	void *int_ctx;
+};
+
+static inline void chip_power_save(struct chip_power_keep *k, const struct chip *c,
+				   const struct chip_hooks *h, int64_t origin_ns)
+{
+	k->hooks = *h;
+	k->origin_ns = origin_ns;
+	k->int_pin[0] = c->int_pin[0];
+	k->int_pin[1] = c->int_pin[1];
+	k->int_cb = c->int_cb;
+	k->int_ctx = c->int_ctx;
+}
+
+/* After the model's init: hooks, pin levels and listener back (the origin is the caller's). */
+static inline void chip_power_restore(const struct chip_power_keep *k, struct chip *c,
+				      struct chip_hooks *h)
+{
+	*h = k->hooks;
+	c->int_pin[0] = k->int_pin[0];
+	c->int_pin[1] = k->int_pin[1];
+	c->int_cb = k->int_cb;
+	c->int_ctx = k->int_ctx;
+}
+
 #endif

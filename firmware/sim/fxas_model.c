@@ -23,7 +23,6 @@
 #include <string.h>
 
 #include "noise.h"
-#include "status.h"
 #include "truth.h"
 
 static const double fxas_odr_table[8] = { 800, 400, 200, 100, 50, 25, 12.5, 12.5 };
@@ -60,10 +59,9 @@ static double fxas_temperature_c(const struct fxas *f, int64_t now)
 	return sim_signal_temperature_c(&f->sig, now);
 }
 
-static void fxas_fifo_flush(struct fxas *f)
+static unsigned fxas_wmrk(const struct fxas *f)
 {
-	f->fifo_head = f->fifo_cnt = 0;
-	f->f_ovf = f->f_event = false;
+	return f->reg[FXAS_REG_F_SETUP] & 0x3F;
 }
 
 static void fxas_regs_reset(struct fxas *f)
@@ -72,7 +70,7 @@ static void fxas_regs_reset(struct fxas *f)
 	f->mode = FXAS_STANDBY;
 	f->dr_status = 0;
 	memset(f->out, 0, sizeof(f->out));
-	fxas_fifo_flush(f);
+	sim_fifo_flush(&f->fifo);
 	f->ngen = 0;
 }
 
@@ -84,7 +82,7 @@ static void fxas_int_sync(struct fxas *f, int64_t t)
 
 	if ((c2 & FXAS_CTRL2_INT_EN_DRDY) && (f->dr_status & 0x08))
 		a[(c2 & FXAS_CTRL2_INT_CFG_DRDY) ? 0 : 1] = true;
-	if ((c2 & FXAS_CTRL2_INT_EN_FIFO) && f->f_event)
+	if ((c2 & FXAS_CTRL2_INT_EN_FIFO) && f->fifo.event)
 		a[(c2 & FXAS_CTRL2_INT_CFG_FIFO) ? 0 : 1] = true;
 	bool ipol = c2 & FXAS_CTRL2_IPOL;
 	chip_int_set(&f->chip, 1, chip_int_electrical(a[0], ipol), t);
@@ -102,7 +100,7 @@ void sim_fxas_init(struct fxas *f, const struct scn_chip *cfg, uint64_t seed, in
 	f->chip.int_pin[0] = f->chip.int_pin[1] = 1; /* active-low, not asserted */
 	f->cfg = *cfg;
 	f->seed = seed;
-	f->who_override = -1;
+	chip_hooks_init(&f->hooks);
 	fxas_regs_reset(f);
 	f->bootend = true;
 	(void)sim_signal_init(&f->sig, cfg, seed, 0); /* cfg was validated by the parser */
@@ -111,7 +109,7 @@ void sim_fxas_init(struct fxas *f, const struct scn_chip *cfg, uint64_t seed, in
 
 void sim_fxas_sample_true(struct fxas *f, uint64_t k, double v[3])
 {
-	sim_signal_value(&f->sig, f->run, k, sim_fxas_odr_hz(f), 1.0, v);
+	sim_signal_value(&f->sig, f->hooks.run, k, sim_fxas_odr_hz(f), 1.0, v);
 }
 
 /* What the chip adds on top of the signal: the self-test deflection (CTRL_REG1.ST). */
@@ -133,44 +131,17 @@ static void fxas_make_sample(struct fxas *f, uint64_t k, int16_t out[3])
 		out[a] = (int16_t)sim_noise_quantise(v[a], lsb, -32768, 32767);
 }
 
-static bool fxas_wmkf(const struct fxas *f)
-{
-	unsigned wmrk = f->reg[FXAS_REG_F_SETUP] & 0x3F;
-	return wmrk && f->fifo_cnt >= wmrk;
-}
-
-static void fxas_fifo_push(struct fxas *f, const int16_t s[3], uint64_t k)
-{
-	if (f->fifo_cnt == FXAS_FIFO_DEPTH) {
-		f->f_ovf = true;
-		if (fxas_fmode(f) == 2) /* stop mode: discard new samples */
-			goto event;
-		f->fifo_head = (f->fifo_head + 1) % FXAS_FIFO_DEPTH;
-		f->fifo_cnt--;
-	}
-	memcpy(f->fifo[(f->fifo_head + f->fifo_cnt) % FXAS_FIFO_DEPTH], s, 3 * sizeof(int16_t));
-	f->fifo_cnt++;
-event:
-	/* F_EVENT = F_WMKF OR F_OVF, latched at the sample that makes it true */
-	if (!f->f_event && (fxas_wmkf(f) || f->f_ovf)) {
-		f->f_event = true;
-		f->f_event_sample = k;
-	}
-}
-
 /* Arrival of sample k: flags, and the FIFO (whose entry repeats the last sample if stuck). */
 static void fxas_arrive(struct fxas *f, uint64_t k, bool fifo)
 {
-	uint8_t dr = f->dr_status;
-	dr |= (uint8_t)((dr & 0x07) << 4) | 0x07;
-	f->dr_status = (uint8_t)((dr & 0x77) | 0x08 | ((dr & 0x70) ? 0x80 : 0));
+	f->dr_status = sim_status_arrive(f->dr_status);
 	if (fifo) {
 		int16_t s[3];
-		if (f->stuck)
+		if (f->hooks.stuck)
 			memcpy(s, f->out, sizeof(s));
 		else
 			fxas_make_sample(f, k, s);
-		fxas_fifo_push(f, s, k);
+		sim_fifo_push(&f->fifo, s, (enum sim_fifo_mode)fxas_fmode(f), fxas_wmrk(f), k);
 		memcpy(f->out, s, sizeof(s));
 	}
 }
@@ -196,7 +167,7 @@ static void fxas_advance(struct chip *c, int64_t now)
 		fxas_arrive(f, k, fifo);
 		fxas_int_sync(f, sample_clock_instant(&f->sc, k));
 	}
-	if (!fifo && !f->stuck)
+	if (!fifo && !f->hooks.stuck)
 		fxas_make_sample(f, n - 1, f->out);
 	f->ngen = n;
 }
@@ -208,14 +179,14 @@ static void fxas_clear_axis(struct fxas *f, unsigned axis)
 
 static uint8_t fxas_f_status(const struct fxas *f)
 {
-	return sim_fifo_status(f->fifo_cnt, f->f_ovf, fxas_wmkf(f));
+	return sim_fifo_status(&f->fifo, fxas_wmrk(f));
 }
 
 static uint8_t fxas_f_event(const struct fxas *f)
 {
-	if (!f->f_event)
+	if (!f->fifo.event)
 		return 0;
-	uint64_t age = f->ngen - 1 - f->f_event_sample;
+	uint64_t age = f->ngen - 1 - f->fifo.event_sample;
 	return (uint8_t)(0x20 | (age > 31 ? 31 : age));
 }
 
@@ -240,10 +211,9 @@ static int fxas_read(struct chip *c, uint8_t reg, uint8_t *buf, size_t n, int64_
 	uint8_t a = reg;
 
 	fxas_advance(c, now);
-	memcpy(latch, f->out, sizeof(latch));
 	bool fifo = fxas_fmode(f) != 0;
-	if (fifo && f->fifo_cnt)
-		memcpy(latch, f->fifo[f->fifo_head], sizeof(latch));
+	const int16_t *front = fifo ? sim_fifo_front(&f->fifo) : NULL;
+	memcpy(latch, front ? front : f->out, sizeof(latch));
 	for (size_t i = 0; i < n; i++) {
 		uint8_t v = 0;
 		switch (a) {
@@ -255,7 +225,7 @@ static int fxas_read(struct chip *c, uint8_t reg, uint8_t *buf, size_t n, int64_
 			__attribute__((fallthrough)); /* with the FIFO on, 0x00 is F_STATUS */
 		case FXAS_REG_F_STATUS:
 			v = fxas_f_status(f);
-			f->f_event = false; /* reading F_STATUS clears the FIFO interrupt source */
+			sim_fifo_ack_event(&f->fifo); /* reading F_STATUS clears it */
 			break;
 		case 0x01: case 0x02: case 0x03: case 0x04: case 0x05: case 0x06: {
 			unsigned axis = (unsigned)(a - 1) / 2;
@@ -263,13 +233,11 @@ static int fxas_read(struct chip *c, uint8_t reg, uint8_t *buf, size_t n, int64_
 			v = (a & 1) ? (uint8_t)(w >> 8) : (uint8_t)w;
 			if (a & 1)
 				fxas_clear_axis(f, axis);
-			if (fifo && a == 0x06 && f->fifo_cnt) {
+			if (fifo && a == 0x06 && sim_fifo_count(&f->fifo)) {
 				/* Z LSB read: this FIFO sample is consumed, the next one shows */
-				f->fifo_head = (f->fifo_head + 1) % FXAS_FIFO_DEPTH;
-				f->fifo_cnt--;
-				f->f_ovf = false;
-				if (f->fifo_cnt)
-					memcpy(latch, f->fifo[f->fifo_head], sizeof(latch));
+				sim_fifo_pop(&f->fifo);
+				if ((front = sim_fifo_front(&f->fifo)))
+					memcpy(latch, front, sizeof(latch));
 			}
 			break;
 		}
@@ -282,11 +250,11 @@ static int fxas_read(struct chip *c, uint8_t reg, uint8_t *buf, size_t n, int64_
 		case FXAS_REG_INT_SRC_FLAG:
 			v = (uint8_t)((f->bootend ? FXAS_INT_BOOTEND : 0) |
 				      ((f->dr_status & 0x08) ? FXAS_INT_SRC_DRDY : 0) |
-				      (f->f_event ? FXAS_INT_SRC_FIFO : 0));
+				      (f->fifo.event ? FXAS_INT_SRC_FIFO : 0));
 			f->bootend = false;
 			break;
 		case FXAS_REG_WHO_AM_I:
-			v = f->who_override >= 0 ? (uint8_t)f->who_override : f->cfg.who_am_i;
+			v = chip_hooks_who_am_i(&f->hooks, f->cfg.who_am_i);
 			break;
 		case FXAS_REG_TEMP: {
 			double t = nearbyint(fxas_temperature_c(f, now));
@@ -318,15 +286,15 @@ static int fxas_read(struct chip *c, uint8_t reg, uint8_t *buf, size_t n, int64_
 
 static void fxas_start_run(struct fxas *f, int64_t now, enum fxas_mode from)
 {
-	f->run++;
+	f->hooks.run++;
 	f->ngen = 0;
 	f->dr_status = 0;
-	fxas_fifo_flush(f);
+	sim_fifo_flush(&f->fifo);
 	sample_clock_start(&f->sc,
 			   now + (from == FXAS_READY ? FXAS_READY_TO_ACTIVE_NS
 						     : FXAS_STANDBY_TO_ACTIVE_NS),
 			   sim_fxas_odr_hz(f), &f->cfg);
-	sim_signal_set_clock(&f->sig, f->run, &f->sc);
+	sim_signal_set_clock(&f->sig, f->hooks.run, &f->sc);
 	sim_truth_run_begin(f->chip.id, &f->sc);
 }
 
@@ -391,7 +359,7 @@ static int fxas_write(struct chip *c, uint8_t reg, const uint8_t *buf, size_t n,
 			if (standby) {
 				f->reg[a] = v;
 				if (!(v >> 6))
-					fxas_fifo_flush(f); /* F_MODE = 00 empties the FIFO */
+					sim_fifo_flush(&f->fifo); /* F_MODE = 00 empties the FIFO */
 			}
 			break;
 		case FXAS_REG_RT_CFG:
@@ -422,35 +390,27 @@ static void fxas_reset_op(struct chip *c, int64_t now)
 {
 	struct fxas *f = to_fxas(c);
 	struct scn_chip cfg = f->cfg;
-	uint64_t seed = f->seed, run = f->run;
-	int who = f->who_override;
-	bool stuck = f->stuck;
-	struct chip keep = f->chip;
-	int64_t origin = f->sig.t_origin; /* the scene's time zero survives a power cycle */
+	struct chip_power_keep keep;
 
 	if (f->mode == FXAS_ACTIVE)
 		fxas_end_run(f, now);
-	sim_fxas_init(f, &cfg, seed, now);
-	sim_signal_set_origin(&f->sig, origin);
-	f->run = run;
-	f->who_override = who;
-	f->stuck = stuck;
-	f->chip.int_pin[0] = keep.int_pin[0];
-	f->chip.int_pin[1] = keep.int_pin[1];
-	f->chip.int_cb = keep.int_cb;
-	f->chip.int_ctx = keep.int_ctx;
+	/* the scene's time zero survives a power cycle */
+	chip_power_save(&keep, c, &f->hooks, f->sig.t_origin);
+	sim_fxas_init(f, &cfg, f->seed, now);
+	chip_power_restore(&keep, c, &f->hooks);
+	sim_signal_set_origin(&f->sig, keep.origin_ns);
 	fxas_int_sync(f, now); /* pins back to idle (active-low, not asserted) */
 	chip_int_resched(c, now);
 }
 
 static void fxas_set_who_am_i(struct chip *c, int value)
 {
-	to_fxas(c)->who_override = value < 0 ? -1 : (value & 0xFF);
+	chip_hooks_set_who_am_i(&to_fxas(c)->hooks, value);
 }
 
 static void fxas_set_stuck(struct chip *c, bool stuck)
 {
-	to_fxas(c)->stuck = stuck;
+	to_fxas(c)->hooks.stuck = stuck;
 }
 
 static int fxas_int_level(struct chip *c, unsigned pin, int64_t now)
@@ -472,18 +432,13 @@ static int64_t fxas_next_int_change(struct chip *c, unsigned pin, int64_t now)
 	bool drdy = (c2 & FXAS_CTRL2_INT_EN_DRDY) && !!(c2 & FXAS_CTRL2_INT_CFG_DRDY) == to1;
 	bool fifo = (c2 & FXAS_CTRL2_INT_EN_FIFO) && !!(c2 & FXAS_CTRL2_INT_CFG_FIFO) == to1 &&
 		    fxas_fmode(f);
-	if ((drdy && (f->dr_status & 0x08)) || (fifo && f->f_event))
+	if ((drdy && (f->dr_status & 0x08)) || (fifo && f->fifo.event))
 		return INT64_MAX; /* asserted: only bus traffic releases it */
 	if (!drdy && !fifo)
 		return INT64_MAX;
 	uint64_t k = f->ngen; /* the next sample */
-	if (!drdy) {          /* FIFO only: the sample that raises F_EVENT */
-		unsigned wmrk = f->reg[FXAS_REG_F_SETUP] & 0x3F;
-		uint64_t to_ovf = FXAS_FIFO_DEPTH - f->fifo_cnt;
-		uint64_t to_wm = wmrk > f->fifo_cnt ? wmrk - f->fifo_cnt - 1 : 0;
-		if (!f->f_ovf && !fxas_wmkf(f))
-			k += wmrk && to_wm < to_ovf ? to_wm : to_ovf;
-	}
+	if (!drdy) /* FIFO only: the sample that raises F_EVENT */
+		k += sim_fifo_samples_before_event(&f->fifo, fxas_wmrk(f));
 	return sample_clock_instant(&f->sc, k);
 }
 

@@ -6,6 +6,7 @@
 #define IMUSIM_FXAS_MODEL_H
 
 #include "chip.h"
+#include "fifo_core.h"
 #include "scenario.h"
 #include "signal.h"
 
@@ -46,7 +47,7 @@
 #define FXAS_INT_BOOTEND      0x08
 #define FXAS_INT_SRC_FIFO     0x04
 #define FXAS_INT_SRC_DRDY     0x01
-#define FXAS_FIFO_DEPTH       32
+#define FXAS_FIFO_DEPTH       SIM_FIFO_DEPTH
 
 /* Self-test deflection, deg/s on every axis: +8191 LSB at +-250 dps (7.8125 mdps/LSB) as a
  * user reports (NXP Community thread 391207); a rate-equivalent force, so the same in deg/s at
@@ -68,21 +69,13 @@ struct fxas {
 	int64_t boot_end;          /* RST reads 1 until this instant */
 	bool booting;
 	bool bootend;              /* INT_SRC_FLAG.BOOTEND, cleared by reading INT_SRC_FLAG */
-	uint64_t run;              /* active-run counter (RNG stream) */
 	struct sample_clock sc;
 	struct sim_signal sig;     /* the true signal (signal.h) */
 	uint64_t ngen;             /* samples generated in this run */
 	uint8_t dr_status;
 	int16_t out[3];            /* output registers (latest sample) */
-	/* FIFO (F_MODE != 0) */
-	int16_t fifo[FXAS_FIFO_DEPTH][3];
-	unsigned fifo_head, fifo_cnt;
-	bool f_ovf;                /* a sample arrived while full; cleared when one is read out */
-	bool f_event;              /* F_EVENT = INT source SRC_FIFO; cleared by reading F_STATUS */
-	uint64_t f_event_sample;   /* sample index at which F_EVENT was set (for FE_TIME) */
-	/* fault hooks (survive resets: they model the fault, not the chip) */
-	int who_override;          /* -1 = cfg.who_am_i */
-	bool stuck;
+	struct sim_fifo fifo;      /* F_MODE != 0; its event is F_EVENT = INT source SRC_FIFO */
+	struct chip_hooks hooks;   /* run counter and fault hooks (survive resets) */
 };
 
 extern const struct chip_ops sim_fxas_ops;

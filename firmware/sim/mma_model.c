@@ -16,7 +16,6 @@
 #include <string.h>
 
 #include "noise.h"
-#include "status.h"
 #include "truth.h"
 
 static const double mma_odr_table[8] = { 800, 400, 200, 100, 50, 12.5, 6.25, 1.5625 };
@@ -68,10 +67,9 @@ static unsigned mma_fmode(const struct mma *m)
 	return m->reg[MMA_REG_F_SETUP] >> 6;
 }
 
-static void mma_fifo_flush(struct mma *m)
+static unsigned mma_wmrk(const struct mma *m)
 {
-	m->fifo_head = m->fifo_cnt = 0;
-	m->f_ovf = m->src_fifo = false;
+	return m->reg[MMA_REG_F_SETUP] & 0x3F;
 }
 
 static void mma_regs_reset(struct mma *m)
@@ -84,7 +82,7 @@ static void mma_regs_reset(struct mma *m)
 	m->status = 0;
 	memset(m->out, 0, sizeof(m->out));
 	m->ngen = 0;
-	mma_fifo_flush(m);
+	sim_fifo_flush(&m->fifo);
 }
 
 /* Pin levels from the sources, enables (CTRL_REG4), routing (CTRL_REG5) and IPOL. */
@@ -95,7 +93,7 @@ static void mma_int_sync(struct mma *m, int64_t t)
 
 	if ((en & MMA_INT_DRDY) && (m->status & 0x08))
 		a[(route & MMA_INT_DRDY) ? 0 : 1] = true;
-	if ((en & MMA_INT_FIFO) && m->src_fifo)
+	if ((en & MMA_INT_FIFO) && m->fifo.event)
 		a[(route & MMA_INT_FIFO) ? 0 : 1] = true;
 	bool ipol = m->reg[MMA_REG_CTRL_REG3] & MMA_CTRL3_IPOL;
 	chip_int_set(&m->chip, 1, chip_int_electrical(a[0], ipol), t);
@@ -112,7 +110,7 @@ void sim_mma_init(struct mma *m, const struct scn_chip *cfg, uint64_t seed, int6
 	m->cfg = *cfg;
 	m->seed = seed;
 	m->nack_end = now;
-	m->who_override = -1;
+	chip_hooks_init(&m->hooks);
 	mma_regs_reset(m);
 	(void)sim_signal_init(&m->sig, cfg, seed, 1); /* cfg was validated by the parser */
 	sim_signal_set_origin(&m->sig, now);
@@ -121,7 +119,7 @@ void sim_mma_init(struct mma *m, const struct scn_chip *cfg, uint64_t seed, int6
 void sim_mma_sample_true(struct mma *m, uint64_t k, double v[3])
 {
 	/* gravity is part of the signal; the mode factor scales the white noise only */
-	sim_signal_value(&m->sig, m->run, k, sim_mma_odr_hz(m), sim_mma_noise_factor(m), v);
+	sim_signal_value(&m->sig, m->hooks.run, k, sim_mma_odr_hz(m), sim_mma_noise_factor(m), v);
 }
 
 /* What the chip adds on top of the signal: OFF_X/Y/Z (2 mg/LSB, unverified) and the
@@ -148,42 +146,18 @@ static void mma_make_sample(struct mma *m, uint64_t k, int16_t out[3])
 	}
 }
 
-static bool mma_wmrk(const struct mma *m)
-{
-	unsigned wmrk = m->reg[MMA_REG_F_SETUP] & 0x3F;
-	return wmrk && m->fifo_cnt >= wmrk;
-}
-
-static void mma_fifo_push(struct mma *m, const int16_t s[3])
-{
-	if (m->fifo_cnt == MMA_FIFO_DEPTH) {
-		m->f_ovf = true;
-		if (mma_fmode(m) == 2) /* stop: keep the old ones */
-			goto event;
-		/* circular, and trigger mode without a trigger (no trigger source is modelled) */
-		m->fifo_head = (m->fifo_head + 1) % MMA_FIFO_DEPTH;
-		m->fifo_cnt--;
-	}
-	memcpy(m->fifo[(m->fifo_head + m->fifo_cnt) % MMA_FIFO_DEPTH], s, 3 * sizeof(int16_t));
-	m->fifo_cnt++;
-event:
-	/* SRC_FIFO is raised by a sample arriving while F_OVF or F_WMRK_FLAG holds */
-	if (m->f_ovf || mma_wmrk(m))
-		m->src_fifo = true;
-}
-
+/* Arrival of sample k: flags, and the FIFO (whose entry repeats the last sample if stuck).
+ * Trigger mode has no trigger source here, so it fills as circular mode. */
 static void mma_arrive(struct mma *m, uint64_t k, bool fifo)
 {
-	uint8_t st = m->status;
-	st |= (uint8_t)((st & 0x07) << 4) | 0x07;
-	m->status = (uint8_t)((st & 0x77) | 0x08 | ((st & 0x70) ? 0x80 : 0));
+	m->status = sim_status_arrive(m->status);
 	if (fifo) {
 		int16_t s[3];
-		if (m->stuck)
+		if (m->hooks.stuck)
 			memcpy(s, m->out, sizeof(s));
 		else
 			mma_make_sample(m, k, s);
-		mma_fifo_push(m, s);
+		sim_fifo_push(&m->fifo, s, (enum sim_fifo_mode)mma_fmode(m), mma_wmrk(m), k);
 		memcpy(m->out, s, sizeof(s));
 	}
 }
@@ -205,7 +179,7 @@ static void mma_advance(struct chip *c, int64_t now)
 		mma_arrive(m, k, fifo);
 		mma_int_sync(m, sample_clock_instant(&m->sc, k));
 	}
-	if (!fifo && !m->stuck)
+	if (!fifo && !m->hooks.stuck)
 		mma_make_sample(m, n - 1, m->out);
 	m->ngen = n;
 }
@@ -217,7 +191,7 @@ static void mma_clear_axis(struct mma *m, unsigned axis)
 
 static uint8_t mma_f_status(const struct mma *m)
 {
-	return sim_fifo_status(m->fifo_cnt, m->f_ovf, mma_wmrk(m));
+	return sim_fifo_status(&m->fifo, mma_wmrk(m));
 }
 
 static int mma_ack(struct chip *c, int64_t now)
@@ -275,13 +249,14 @@ static int mma_read(struct chip *c, uint8_t reg, uint8_t *buf, size_t n, int64_t
 	mma_advance(c, now);
 	bool fifo = mma_fmode(m) != 0;
 	bool fast = m->reg[MMA_REG_CTRL_REG1] & MMA_CTRL1_F_READ;
-	memcpy(latch, fifo && m->fifo_cnt ? m->fifo[m->fifo_head] : m->out, sizeof(latch));
+	const int16_t *front = fifo ? sim_fifo_front(&m->fifo) : NULL;
+	memcpy(latch, front ? front : m->out, sizeof(latch));
 	for (size_t i = 0; i < n; i++) {
 		uint8_t v;
 		if (a == MMA_REG_STATUS) {
 			v = fifo ? mma_f_status(m) : m->status;
 			if (fifo)
-				m->src_fifo = false; /* reading F_STATUS clears SRC_FIFO */
+				sim_fifo_ack_event(&m->fifo); /* reading F_STATUS clears SRC_FIFO */
 		} else if (a >= 0x01 && a <= 0x06) {
 			unsigned axis = (unsigned)(a - 1) / 2;
 			uint16_t w = (uint16_t)latch[axis];
@@ -290,20 +265,18 @@ static int mma_read(struct chip *c, uint8_t reg, uint8_t *buf, size_t n, int64_t
 				mma_clear_axis(m, axis);
 			/* a FIFO sample is consumed by its last byte in the read order */
 			bool last = fast ? a == 0x05 : a == 0x06;
-			if (fifo && last && m->fifo_cnt) {
-				m->fifo_head = (m->fifo_head + 1) % MMA_FIFO_DEPTH;
-				m->fifo_cnt--;
-				m->f_ovf = false;
-				if (m->fifo_cnt)
-					memcpy(latch, m->fifo[m->fifo_head], sizeof(latch));
+			if (fifo && last && sim_fifo_count(&m->fifo)) {
+				sim_fifo_pop(&m->fifo);
+				if ((front = sim_fifo_front(&m->fifo)))
+					memcpy(latch, front, sizeof(latch));
 			}
 		} else if (a == MMA_REG_SYSMOD) {
 			v = m->active ? 0x01 : 0x00; /* wake / standby; FGERR, FGT not modelled */
 		} else if (a == MMA_REG_INT_SOURCE) {
 			v = (uint8_t)(((m->status & 0x08) ? MMA_INT_DRDY : 0) |
-				      (m->src_fifo ? MMA_INT_FIFO : 0));
+				      (m->fifo.event ? MMA_INT_FIFO : 0));
 		} else if (a == MMA_REG_WHO_AM_I) {
-			v = m->who_override >= 0 ? (uint8_t)m->who_override : m->cfg.who_am_i;
+			v = chip_hooks_who_am_i(&m->hooks, m->cfg.who_am_i);
 		} else if (a < MMA_NREGS && mma_write_mask(a)) {
 			v = m->reg[a];
 		} else {
@@ -332,12 +305,12 @@ static void mma_write_ctrl1(struct mma *m, uint8_t v, int64_t now)
 	m->active = v & MMA_CTRL1_ACTIVE;
 	if (m->active && !was) {
 		double odr = sim_mma_odr_hz(m);
-		m->run++;
+		m->hooks.run++;
 		m->ngen = 0;
 		m->status = 0;
-		mma_fifo_flush(m); /* flushed on standby -> active */
+		sim_fifo_flush(&m->fifo); /* flushed on standby -> active */
 		sample_clock_start(&m->sc, now + (int64_t)(2e9 / odr) + 1000000, odr, &m->cfg);
-		sim_signal_set_clock(&m->sig, m->run, &m->sc);
+		sim_signal_set_clock(&m->sig, m->hooks.run, &m->sc);
 		sim_truth_run_begin(m->chip.id, &m->sc);
 	} else if (!m->active && was) {
 		mma_end_run(m, now);
@@ -369,7 +342,7 @@ static int mma_write(struct chip *c, uint8_t reg, const uint8_t *buf, size_t n, 
 			if (!m->active || !(v >> 6) || !mma_fmode(m)) {
 				m->reg[a] = v;
 				if (!(v >> 6))
-					mma_fifo_flush(m); /* F_MODE = 00 resets F_OVF, F_CNT */
+					sim_fifo_flush(&m->fifo); /* F_MODE = 00 resets F_OVF, F_CNT */
 			}
 		} else if (!m->active && mma_write_mask(a)) {
 			m->reg[a] = v & mma_write_mask(a);
@@ -386,35 +359,27 @@ static void mma_reset_op(struct chip *c, int64_t now)
 {
 	struct mma *m = to_mma(c);
 	struct scn_chip cfg = m->cfg;
-	uint64_t seed = m->seed, run = m->run;
-	int who = m->who_override;
-	bool stuck = m->stuck;
-	struct chip keep = m->chip;
-	int64_t origin = m->sig.t_origin; /* the scene's time zero survives a power cycle */
+	struct chip_power_keep keep;
 
 	if (m->active)
 		mma_end_run(m, now);
-	sim_mma_init(m, &cfg, seed, now);
-	sim_signal_set_origin(&m->sig, origin);
-	m->run = run;
-	m->who_override = who;
-	m->stuck = stuck;
-	m->chip.int_pin[0] = keep.int_pin[0];
-	m->chip.int_pin[1] = keep.int_pin[1];
-	m->chip.int_cb = keep.int_cb;
-	m->chip.int_ctx = keep.int_ctx;
+	/* the scene's time zero survives a power cycle */
+	chip_power_save(&keep, c, &m->hooks, m->sig.t_origin);
+	sim_mma_init(m, &cfg, m->seed, now);
+	chip_power_restore(&keep, c, &m->hooks);
+	sim_signal_set_origin(&m->sig, keep.origin_ns);
 	mma_int_sync(m, now);
 	chip_int_resched(c, now);
 }
 
 static void mma_set_who_am_i(struct chip *c, int value)
 {
-	to_mma(c)->who_override = value < 0 ? -1 : (value & 0xFF);
+	chip_hooks_set_who_am_i(&to_mma(c)->hooks, value);
 }
 
 static void mma_set_stuck(struct chip *c, bool stuck)
 {
-	to_mma(c)->stuck = stuck;
+	to_mma(c)->hooks.stuck = stuck;
 }
 
 static int mma_int_level(struct chip *c, unsigned pin, int64_t now)
@@ -434,17 +399,13 @@ static int64_t mma_next_int_change(struct chip *c, unsigned pin, int64_t now)
 	bool to1 = pin != 2;
 	bool drdy = (en & MMA_INT_DRDY) && !!(route & MMA_INT_DRDY) == to1;
 	bool fifo = (en & MMA_INT_FIFO) && !!(route & MMA_INT_FIFO) == to1 && mma_fmode(m);
-	if ((drdy && (m->status & 0x08)) || (fifo && m->src_fifo))
+	if ((drdy && (m->status & 0x08)) || (fifo && m->fifo.event))
 		return INT64_MAX; /* asserted: only bus traffic releases it */
 	if (!drdy && !fifo)
 		return INT64_MAX;
 	uint64_t k = m->ngen;
-	if (!drdy && !m->f_ovf && !mma_wmrk(m)) {
-		unsigned wmrk = m->reg[MMA_REG_F_SETUP] & 0x3F;
-		uint64_t to_ovf = MMA_FIFO_DEPTH - m->fifo_cnt;
-		uint64_t to_wm = wmrk > m->fifo_cnt ? wmrk - m->fifo_cnt - 1 : 0;
-		k += wmrk && to_wm < to_ovf ? to_wm : to_ovf;
-	}
+	if (!drdy) /* FIFO only: the sample that raises SRC_FIFO */
+		k += sim_fifo_samples_before_event(&m->fifo, mma_wmrk(m));
 	return sample_clock_instant(&m->sc, k);
 }
 

@@ -6,6 +6,7 @@
 #define IMUSIM_MMA_MODEL_H
 
 #include "chip.h"
+#include "fifo_core.h"
 #include "scenario.h"
 #include "signal.h"
 
@@ -46,7 +47,7 @@
 #define MMA_CTRL3_PP_OD       0x01 /* 1 = open-drain */
 #define MMA_INT_FIFO          0x40 /* CTRL_REG4 enable / CTRL_REG5 route (1 = INT1) / INT_SOURCE */
 #define MMA_INT_DRDY          0x01
-#define MMA_FIFO_DEPTH        32
+#define MMA_FIFO_DEPTH        SIM_FIFO_DEPTH
 
 /* Self-test deflection, g: X +181 and Y +255 LSB at +-4 g (NXP support), Z +2031 LSB at +-4 g
  * (the measured off/on pairs in the NXP Community thread "In 2g mode, what is the offset values
@@ -67,19 +68,13 @@ struct mma {
 	uint8_t reg[MMA_NREGS];
 	bool active;
 	int64_t nack_end;          /* address NACKed until this instant (soft reset) */
-	uint64_t run;
 	struct sample_clock sc;
 	struct sim_signal sig;     /* the true signal (signal.h) */
 	uint64_t ngen;
 	uint8_t status;
 	int16_t out[3];            /* left-justified 14-bit values as they appear in registers */
-	int16_t fifo[MMA_FIFO_DEPTH][3];
-	unsigned fifo_head, fifo_cnt;
-	bool f_ovf;                /* a sample arrived while full; cleared when one is read out */
-	bool src_fifo;             /* INT_SOURCE.SRC_FIFO; cleared by reading F_STATUS */
-	/* fault hooks (survive resets: they model the fault, not the chip) */
-	int who_override;          /* -1 = cfg.who_am_i */
-	bool stuck;
+	struct sim_fifo fifo;      /* F_MODE != 0; its event is INT_SOURCE.SRC_FIFO */
+	struct chip_hooks hooks;   /* run counter and fault hooks (survive resets) */
 };
 
 extern const struct chip_ops sim_mma_ops;
