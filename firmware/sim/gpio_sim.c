@@ -38,10 +38,6 @@
 
 #define API __attribute__((visibility("default")))
 
-/* The shared state accessor is defined by preload.c; weak so that a build without it (or a
- * unit test with its own stand-in) still links: then no chip is simulated. */
-#pragma weak sim_shared
-
 struct gs_chip;
 
 struct gs_line {
@@ -86,9 +82,10 @@ static void *gs_real(const char *name)
 
 /* ---- helpers ------------------------------------------------------------------------- */
 
+/* The shared state: preload.c's accessor (a unit test defines its own stand-in). */
 static const struct sim_shared *gs_shared(void)
 {
-	return sim_shared ? sim_shared() : NULL;
+	return sim_shared();
 }
 
 static struct gs_chip *my_chip(struct gpiod_chip *p)

@@ -14,7 +14,8 @@
  *
  * The library's global state is all in this file, in the "simulator state" block below (plus
  * the clock source in simclock.c and the truth registry in truth.c): it is inherent to an
- * LD_PRELOAD library, which has no other place to keep it.
+ * LD_PRELOAD library, which has no other place to keep it.  What preload_time.c shares of it
+ * is one struct preload_state behind preload_state() (preload.h).
  */
 #undef _FORTIFY_SOURCE
 
@@ -71,35 +72,29 @@ void *real(const char *name, void **slot)
 }
 
 /* ---- simulator state ------------------------------------------------------------------ */
-/* The objects that are not static here are shared with preload_time.c: declared, with hidden
- * visibility, in preload.h (which states the locking rule). */
+/* `state` is shared with preload_time.c through preload_state() (preload.h, which states the
+ * locking rule); the rest is this file's own. */
 
-pthread_mutex_t sim_lock = PTHREAD_MUTEX_INITIALIZER;
+static struct preload_state state = {
+	.sim_lock = PTHREAD_MUTEX_INITIALIZER,
+	.faults = { .next_event = FAULTS_NEVER, .next_stall = FAULTS_NEVER },
+	.stall_at = FAULTS_NEVER,
+	.vt_lock = PTHREAD_MUTEX_INITIALIZER,
+	.bus_bit_ns = 2500.0,
+};
 static pthread_once_t sim_once = PTHREAD_ONCE_INIT;
 static struct scenario scn;
-char sim_error[SCN_ERR_MAX];
 static struct fxas gyro;
 static struct mma accel;
-struct i2cdev_bus bus;
 static int trace_fd = -1;
 static char bus_path[32];
 static struct sim_shared shared; /* what gpio_sim.c sees of the above (sim_shared()) */
+static struct i2cdev_file files[FAKE_FD_MAX]; /* the i2c-dev file state of each FD_I2C fd */
 
-/* What an fd is (FD_I2C, FD_VTIMER: preload.h); its i2c-dev file state. */
-_Atomic unsigned char fake_map[FAKE_FD_MAX];
-static struct i2cdev_file files[FAKE_FD_MAX];
-
-/* Virtual time: on/off is decided in the constructor, before main and before any thread. */
-bool vt_on;
-struct vtime vt;                        /* its timers are guarded by vt_lock */
-pthread_mutex_t vt_lock = PTHREAD_MUTEX_INITIALIZER;
-double bus_bit_ns = 2500.0;             /* 1e9 / bus_speed_hz */
-
-/* Faults: scheduled at the first open of the bus (the origin of `at`); under sim_lock. */
-struct sim_faults faults = { .next_event = FAULTS_NEVER, .next_stall = FAULTS_NEVER };
-bool faults_started;
-/* Mirror of faults.next_stall readable without sim_lock (the clock path checks it). */
-_Atomic int64_t stall_at = FAULTS_NEVER;
+struct preload_state *preload_state(void)
+{
+	return &state;
+}
 
 static bool is_fake(int fd)
 {
@@ -132,8 +127,8 @@ static void trace_cb(void *ctx, int64_t now, uint8_t addr, char op, uint8_t reg,
 static int fault_hook(void *ctx, struct chip *c, int64_t now, int64_t *extra_ns)
 {
 	(void)ctx;
-	faults.adapter_timeout_ns = bus.timeout_ns;
-	return sim_faults_transfer(&faults, c, now, extra_ns);
+	state.faults.adapter_timeout_ns = state.bus.timeout_ns;
+	return sim_faults_transfer(&state.faults, c, now, extra_ns);
 }
 
 static void sim_init(void)
@@ -143,51 +138,51 @@ static void sim_init(void)
 	int64_t now;
 
 	scenario_defaults(&scn);
-	if (path && *path && scenario_load(&scn, path, sim_error, sizeof(sim_error)))
+	if (path && *path && scenario_load(&scn, path, state.error, sizeof(state.error)))
 		goto bad;
 	e = getenv("IMUSIM_SEED");
 	if (e && *e && scenario_parse_seed(e, &scn.seed)) {
-		snprintf(sim_error, sizeof(sim_error), "IMUSIM_SEED: not an unsigned integer: %s", e);
+		snprintf(state.error, sizeof(state.error), "IMUSIM_SEED: not an unsigned integer: %s", e);
 		goto bad;
 	}
 	e = getenv("IMUSIM_BUS");
 	if (e && *e && scenario_parse_bus(e, &scn.bus)) {
-		snprintf(sim_error, sizeof(sim_error), "IMUSIM_BUS: not a bus number: %s", e);
+		snprintf(state.error, sizeof(state.error), "IMUSIM_BUS: not a bus number: %s", e);
 		goto bad;
 	}
 	snprintf(bus_path, sizeof(bus_path), "/dev/i2c-%d", scn.bus);
-	if (vt_on) {
-		vtime_init(&vt, scn.vtime.monotonic_start_ns, scn.vtime.start_time_ns);
-		bus_bit_ns = 1e9 / scn.vtime.bus_speed_hz;
+	if (state.vt_on) {
+		vtime_init(&state.vt, scn.vtime.monotonic_start_ns, scn.vtime.start_time_ns);
+		state.bus_bit_ns = 1e9 / scn.vtime.bus_speed_hz;
 	}
 	now = simclock_now();
 	sim_truth_set_scenario(&scn);
-	sim_i2c_bus_init(&bus);
-	bus.fault = fault_hook;
-	shared = (struct sim_shared){ .lock = &sim_lock, .scn = &scn };
+	sim_i2c_bus_init(&state.bus);
+	state.bus.fault = fault_hook;
+	shared = (struct sim_shared){ .lock = &state.sim_lock, .scn = &scn };
 	if (scn.gyro.present) {
 		sim_fxas_init(&gyro, &scn.gyro, scn.seed, now);
-		sim_i2c_bus_add(&bus, &gyro.chip);
+		sim_i2c_bus_add(&state.bus, &gyro.chip);
 		shared.gyro = &gyro.chip;
 	}
 	if (scn.accel.present) {
 		sim_mma_init(&accel, &scn.accel, scn.seed, now);
-		sim_i2c_bus_add(&bus, &accel.chip);
+		sim_i2c_bus_add(&state.bus, &accel.chip);
 		shared.accel = &accel.chip;
 	}
 	e = getenv("IMUSIM_TRACE");
 	if (e && *e) {
 		trace_fd = REAL(open_fn, open)(e, O_WRONLY | O_CREAT | O_APPEND | O_CLOEXEC, 0644);
 		if (trace_fd < 0) {
-			snprintf(sim_error, sizeof(sim_error), "IMUSIM_TRACE: cannot open %s: %s", e,
+			snprintf(state.error, sizeof(state.error), "IMUSIM_TRACE: cannot open %s: %s", e,
 				 strerror(errno));
 			goto bad;
 		}
-		bus.trace = trace_cb;
+		state.bus.trace = trace_cb;
 	}
 	return;
 bad:
-	fprintf(stderr, "imusim: %s\n", sim_error);
+	fprintf(stderr, "imusim: %s\n", state.error);
 }
 
 /* Set the simulator up once (sim_init), on first use; also called by the virtual-time
@@ -200,7 +195,7 @@ void sim_init_once(void)
 const struct sim_shared *sim_shared(void)
 {
 	sim_init_once();
-	return sim_error[0] ? NULL : &shared;
+	return state.error[0] ? NULL : &shared;
 }
 
 /* Classify a path: 1 = our bus, 0 = not i2c-dev, -1 = another /dev/i2c-N (absent). */
@@ -217,16 +212,16 @@ static int classify(const char *path)
 		if (*q < '0' || *q > '9')
 			return 0;
 	sim_init_once();
-	if (sim_error[0])
+	if (state.error[0])
 		return -2;
 	return strcmp(path, bus_path) ? -1 : 1;
 }
 
 static void faults_at_exit(void)
 {
-	pthread_mutex_lock(&sim_lock);
-	sim_faults_finish(&faults, simclock_now());
-	pthread_mutex_unlock(&sim_lock);
+	pthread_mutex_lock(&state.sim_lock);
+	sim_faults_finish(&state.faults, simclock_now());
+	pthread_mutex_unlock(&state.sim_lock);
 }
 
 static int fake_open(int flags)
@@ -239,19 +234,19 @@ static int fake_open(int flags)
 		errno = EMFILE;
 		return -1;
 	}
-	pthread_mutex_lock(&sim_lock);
-	if (!faults_started) {
+	pthread_mutex_lock(&state.sim_lock);
+	if (!state.faults_started) {
 		/* The origin of the faults' `at`: the first open of the bus. */
-		faults_started = true;
-		sim_faults_init(&faults, &scn, simclock_now(), scn.gyro.present ? &gyro.chip : NULL,
+		state.faults_started = true;
+		sim_faults_init(&state.faults, &scn, simclock_now(), scn.gyro.present ? &gyro.chip : NULL,
 				scn.accel.present ? &accel.chip : NULL);
 		if (scn.nfaults)
 			atexit(faults_at_exit); /* runs before the truth file's destructor */
-		atomic_store(&stall_at, faults.next_stall);
+		atomic_store(&state.stall_at, state.faults.next_stall);
 	}
 	sim_i2c_file_init(&files[fd]);
-	atomic_store_explicit(&fake_map[fd], FD_I2C, memory_order_release);
-	pthread_mutex_unlock(&sim_lock);
+	atomic_store_explicit(&state.fake_map[fd], FD_I2C, memory_order_release);
+	pthread_mutex_unlock(&state.sim_lock);
 	return fd;
 }
 
@@ -277,6 +272,18 @@ static mode_t open_mode(int flags, va_list ap)
 	if (flags & (O_CREAT | __O_TMPFILE))
 		return (mode_t)va_arg(ap, int);
 	return 0;
+}
+
+/* End of a bus call (sim_lock held by the caller, released here): the mirror of the next
+ * stall, and what the transfer cost, for bus_end() to let pass without the lock. */
+static struct bus_cost bus_unlock(void)
+{
+	struct bus_cost cost = { state.bus.last_bits, state.bus.last_extra_ns };
+
+	if (state.faults_started)
+		atomic_store(&state.stall_at, state.faults.next_stall);
+	pthread_mutex_unlock(&state.sim_lock);
+	return cost;
 }
 
 /* ---- interposed functions ------------------------------------------------------------- */
@@ -373,16 +380,16 @@ API int close(int fd)
 	unsigned kind = fd_kind(fd);
 
 	if (kind == FD_I2C) {
-		pthread_mutex_lock(&sim_lock);
-		atomic_store_explicit(&fake_map[fd], 0, memory_order_release);
-		pthread_mutex_unlock(&sim_lock);
-	} else if (vt_on && (kind == FD_VTIMER || vt.ntimers)) {
+		pthread_mutex_lock(&state.sim_lock);
+		atomic_store_explicit(&state.fake_map[fd], 0, memory_order_release);
+		pthread_mutex_unlock(&state.sim_lock);
+	} else if (state.vt_on && (kind == FD_VTIMER || state.vt.ntimers)) {
 		/* a virtual timer, or an epoll set virtual timers are in */
-		pthread_mutex_lock(&vt_lock);
-		vtime_forget_fd(&vt, fd);
+		pthread_mutex_lock(&state.vt_lock);
+		vtime_forget_fd(&state.vt, fd);
 		if (kind == FD_VTIMER)
-			atomic_store_explicit(&fake_map[fd], 0, memory_order_release);
-		pthread_mutex_unlock(&vt_lock);
+			atomic_store_explicit(&state.fake_map[fd], 0, memory_order_release);
+		pthread_mutex_unlock(&state.vt_lock);
 	}
 	return REAL(close_fn, close)(fd);
 }
@@ -396,10 +403,10 @@ static int copy_fake(int oldfd, int newfd)
 		errno = EMFILE;
 		return -1;
 	}
-	pthread_mutex_lock(&sim_lock);
+	pthread_mutex_lock(&state.sim_lock);
 	files[newfd] = files[oldfd];
-	atomic_store_explicit(&fake_map[newfd], 1, memory_order_release);
-	pthread_mutex_unlock(&sim_lock);
+	atomic_store_explicit(&state.fake_map[newfd], 1, memory_order_release);
+	pthread_mutex_unlock(&state.sim_lock);
 	return newfd;
 }
 
@@ -415,9 +422,9 @@ API int dup(int fd)
 static void forget(int fd)
 {
 	if (is_fake(fd)) {
-		pthread_mutex_lock(&sim_lock);
-		atomic_store_explicit(&fake_map[fd], 0, memory_order_release);
-		pthread_mutex_unlock(&sim_lock);
+		pthread_mutex_lock(&state.sim_lock);
+		atomic_store_explicit(&state.fake_map[fd], 0, memory_order_release);
+		pthread_mutex_unlock(&state.sim_lock);
 	}
 }
 
@@ -447,9 +454,9 @@ API int ioctl(int fd, unsigned long req, ...)
 	if (!is_fake(fd))
 		return REAL(ioctl_fn, ioctl)(fd, req, arg);
 	int64_t now = bus_begin();
-	pthread_mutex_lock(&sim_lock);
-	long r = sim_i2c_ioctl(&bus, &files[fd], req, arg, now);
-	bus_end();
+	pthread_mutex_lock(&state.sim_lock);
+	long r = sim_i2c_ioctl(&state.bus, &files[fd], req, arg, now);
+	bus_end(bus_unlock());
 	if (r < 0) {
 		errno = (int)-r;
 		return -1;
@@ -465,9 +472,9 @@ API ssize_t read(int fd, void *buf, size_t n)
 	if (kind == FD_VTIMER)
 		return vt_timer_read(fd, buf, n);
 	int64_t now = bus_begin();
-	pthread_mutex_lock(&sim_lock);
-	ssize_t r = sim_i2c_read(&bus, &files[fd], buf, n, now);
-	bus_end();
+	pthread_mutex_lock(&state.sim_lock);
+	ssize_t r = sim_i2c_read(&state.bus, &files[fd], buf, n, now);
+	bus_end(bus_unlock());
 	if (r < 0) {
 		errno = (int)-r;
 		return -1;
@@ -480,9 +487,9 @@ API ssize_t write(int fd, const void *buf, size_t n)
 	if (!is_fake(fd))
 		return REAL(write_fn, write)(fd, buf, n);
 	int64_t now = bus_begin();
-	pthread_mutex_lock(&sim_lock);
-	ssize_t r = sim_i2c_write(&bus, &files[fd], buf, n, now);
-	bus_end();
+	pthread_mutex_lock(&state.sim_lock);
+	ssize_t r = sim_i2c_write(&state.bus, &files[fd], buf, n, now);
+	bus_end(bus_unlock());
 	if (r < 0) {
 		errno = (int)-r;
 		return -1;

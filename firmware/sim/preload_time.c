@@ -10,8 +10,9 @@
  * stall is taken at the next interposed call after its time.
  *
  * No global state of its own (beyond the real-function slots of REAL()): the virtual clock,
- * its timers, the fd table and the faults are preload.c's "simulator state", shared through
- * preload.h, which also states the error and locking rules.
+ * its timers, the fd table and the faults are preload.c's "simulator state", reached through
+ * preload_state() (preload.h, which also states the error and locking rules).  Every lock
+ * taken here is released here.
  */
 #undef _FORTIFY_SOURCE
 
@@ -76,14 +77,16 @@ static void real_sleep_ns(int64_t ns)
 /* Take the host stall due at now (if any): virtual time jumps, real time sleeps. */
 static int64_t take_stall(int64_t now)
 {
-	pthread_mutex_lock(&sim_lock);
-	int64_t len = sim_faults_stall_due(&faults, now);
-	atomic_store(&stall_at, faults.next_stall);
-	pthread_mutex_unlock(&sim_lock);
+	struct preload_state *st = preload_state();
+
+	pthread_mutex_lock(&st->sim_lock);
+	int64_t len = sim_faults_stall_due(&st->faults, now);
+	atomic_store(&st->stall_at, st->faults.next_stall);
+	pthread_mutex_unlock(&st->sim_lock);
 	if (len <= 0)
 		return now;
-	if (vt_on)
-		return vtime_advance(&vt, len);
+	if (st->vt_on)
+		return vtime_advance(&st->vt, len);
 	real_sleep_ns(len);
 	return simclock_now();
 }
@@ -91,59 +94,59 @@ static int64_t take_stall(int64_t now)
 /* The virtual clock as the program sees it (a due stall is taken first). */
 static inline int64_t vt_read(void)
 {
-	int64_t now = vtime_mono(&vt);
+	struct preload_state *st = preload_state();
+	int64_t now = vtime_mono(&st->vt);
 
-	if (__builtin_expect(now >= atomic_load_explicit(&stall_at, memory_order_relaxed), 0))
+	if (__builtin_expect(now >= atomic_load_explicit(&st->stall_at, memory_order_relaxed), 0))
 		now = take_stall(now);
 	return now;
 }
 
 int64_t bus_begin(void)
 {
-	if (vt_on)
+	struct preload_state *st = preload_state();
+
+	if (st->vt_on)
 		return vt_read();
 	int64_t now = simclock_now();
-	if (now >= atomic_load_explicit(&stall_at, memory_order_relaxed))
+	if (now >= atomic_load_explicit(&st->stall_at, memory_order_relaxed))
 		now = take_stall(now);
 	return now;
 }
 
-/* After a bus call (sim_lock held; released here): the transfer's time passes. */
-void bus_end(void)
+void bus_end(struct bus_cost cost)
 {
-	uint64_t bits = bus.last_bits;
-	int64_t extra = bus.last_extra_ns;
+	struct preload_state *st = preload_state();
 
-	if (faults_started)
-		atomic_store(&stall_at, faults.next_stall);
-	pthread_mutex_unlock(&sim_lock);
-	if (vt_on)
-		vtime_advance(&vt, (int64_t)((double)bits * bus_bit_ns + 0.5) + extra);
-	else if (extra > 0)
-		real_sleep_ns(extra); /* slow transfer / timeout: the ioctl really takes longer */
+	if (st->vt_on)
+		vtime_advance(&st->vt, (int64_t)((double)cost.bits * st->bus_bit_ns + 0.5) +
+					       cost.extra_ns);
+	else if (cost.extra_ns > 0)
+		real_sleep_ns(cost.extra_ns); /* slow transfer / timeout: the ioctl takes longer */
 }
 
 /* Model time in virtual mode: the virtual monotonic clock (never takes a stall itself). */
 static int64_t vt_model_now(void)
 {
-	return vtime_mono(&vt);
+	return vtime_mono(&preload_state()->vt);
 }
 
 __attribute__((constructor)) static void vt_setup(void)
 {
+	struct preload_state *st = preload_state();
 	const char *e = getenv("IMUSIM_VIRTUAL_TIME");
 
 	if (!e || !*e || !strcmp(e, "0"))
 		return;
 	if (strcmp(e, "1")) {
-		snprintf(sim_error, sizeof(sim_error), "IMUSIM_VIRTUAL_TIME: must be 0 or 1, not %s",
-			 e);
-		fprintf(stderr, "imusim: %s\n", sim_error);
+		snprintf(st->error, sizeof(st->error),
+			 "IMUSIM_VIRTUAL_TIME: must be 0 or 1, not %s", e);
+		fprintf(stderr, "imusim: %s\n", st->error);
 		return;
 	}
-	vtime_init(&vt, VTIME_DEFAULT_MONO_NS, VTIME_DEFAULT_REAL_NS);
+	vtime_init(&st->vt, VTIME_DEFAULT_MONO_NS, VTIME_DEFAULT_REAL_NS);
 	simclock_set_source(vt_model_now);
-	vt_on = true;
+	st->vt_on = true;
 	sim_init_once(); /* the scenario sets the epoch */
 }
 
@@ -156,19 +159,23 @@ static int64_t add_sat(int64_t a, int64_t b)
 
 API int clock_gettime(clockid_t clk, struct timespec *ts)
 {
-	if (!vt_on || !vtime_clock_is_virtual(clk))
+	struct preload_state *st = preload_state();
+
+	if (!st->vt_on || !vtime_clock_is_virtual(clk))
 		return REAL(clock_gettime_fn, clock_gettime)(clk, ts);
 	int64_t now = vt_read();
-	*ts = vtime_ns_ts(now + (vtime_clock_ns(&vt, clk) - vtime_mono(&vt)));
+	*ts = vtime_ns_ts(now + (vtime_clock_ns(&st->vt, clk) - vtime_mono(&st->vt)));
 	return 0;
 }
 
 API int gettimeofday(struct timeval *restrict tv, void *restrict tz)
 {
-	if (!vt_on)
+	struct preload_state *st = preload_state();
+
+	if (!st->vt_on)
 		return REAL(gettimeofday_fn, gettimeofday)(tv, tz);
 	vt_read();
-	int64_t t = vtime_clock_ns(&vt, CLOCK_REALTIME);
+	int64_t t = vtime_clock_ns(&st->vt, CLOCK_REALTIME);
 	tv->tv_sec = (time_t)(t / 1000000000ll);
 	tv->tv_usec = (suseconds_t)(t % 1000000000ll / 1000);
 	if (tz)
@@ -178,10 +185,12 @@ API int gettimeofday(struct timeval *restrict tv, void *restrict tz)
 
 API time_t time(time_t *out)
 {
-	if (!vt_on)
+	struct preload_state *st = preload_state();
+
+	if (!st->vt_on)
 		return REAL(time_fn, time)(out);
 	vt_read();
-	time_t t = (time_t)(vtime_clock_ns(&vt, CLOCK_REALTIME) / 1000000000ll);
+	time_t t = (time_t)(vtime_clock_ns(&st->vt, CLOCK_REALTIME) / 1000000000ll);
 	if (out)
 		*out = t;
 	return t;
@@ -189,10 +198,12 @@ API time_t time(time_t *out)
 
 API int timespec_get(struct timespec *ts, int base)
 {
-	if (!vt_on || base != TIME_UTC)
+	struct preload_state *st = preload_state();
+
+	if (!st->vt_on || base != TIME_UTC)
 		return REAL(timespec_get_fn, timespec_get)(ts, base);
 	vt_read();
-	*ts = vtime_ns_ts(vtime_clock_ns(&vt, CLOCK_REALTIME));
+	*ts = vtime_ns_ts(vtime_clock_ns(&st->vt, CLOCK_REALTIME));
 	return base;
 }
 
@@ -202,13 +213,15 @@ API int timespec_get(struct timespec *ts, int base)
 static void vt_sleep(int64_t dt)
 {
 	int64_t now = vt_read();
-	vtime_advance_to(&vt, add_sat(now, dt));
+	vtime_advance_to(&preload_state()->vt, add_sat(now, dt));
 }
 
 API int clock_nanosleep(clockid_t clk, int flags, const struct timespec *req,
 			struct timespec *rem)
 {
-	if (!vt_on || !vtime_clock_is_virtual(clk))
+	struct preload_state *st = preload_state();
+
+	if (!st->vt_on || !vtime_clock_is_virtual(clk))
 		return REAL(clock_nanosleep_fn, clock_nanosleep)(clk, flags, req, rem);
 	if (!req)
 		return EFAULT;
@@ -217,7 +230,7 @@ API int clock_nanosleep(clockid_t clk, int flags, const struct timespec *req,
 	if (flags & TIMER_ABSTIME) {
 		int64_t t = (int64_t)req->tv_sec * 1000000000ll + req->tv_nsec;
 		vt_read();
-		vtime_advance_to(&vt, vtime_to_mono(&vt, clk, t));
+		vtime_advance_to(&st->vt, vtime_to_mono(&st->vt, clk, t));
 		return 0;
 	}
 	if (req->tv_sec < 0)
@@ -228,7 +241,7 @@ API int clock_nanosleep(clockid_t clk, int flags, const struct timespec *req,
 
 API int nanosleep(const struct timespec *req, struct timespec *rem)
 {
-	if (!vt_on)
+	if (!preload_state()->vt_on)
 		return REAL(nanosleep_fn, nanosleep)(req, rem);
 	if (!req) {
 		errno = EFAULT;
@@ -244,7 +257,7 @@ API int nanosleep(const struct timespec *req, struct timespec *rem)
 
 API int usleep(useconds_t us)
 {
-	if (!vt_on)
+	if (!preload_state()->vt_on)
 		return REAL(usleep_fn, usleep)(us);
 	vt_sleep((int64_t)us * 1000);
 	return 0;
@@ -252,7 +265,7 @@ API int usleep(useconds_t us)
 
 API unsigned sleep(unsigned s)
 {
-	if (!vt_on)
+	if (!preload_state()->vt_on)
 		return REAL(sleep_fn, sleep)(s);
 	vt_sleep((int64_t)s * 1000000000ll);
 	return 0;
@@ -262,17 +275,19 @@ API unsigned sleep(unsigned s)
 
 API int timerfd_create(int clk, int flags)
 {
-	if (!vt_on || !vtime_clock_is_virtual(clk))
+	struct preload_state *st = preload_state();
+
+	if (!st->vt_on || !vtime_clock_is_virtual(clk))
 		return REAL(timerfd_create_fn, timerfd_create)(clk, flags);
 	/* A real timerfd that is never armed: a unique fd that close/poll/epoll accept. */
 	int fd = REAL(timerfd_create_fn, timerfd_create)(CLOCK_MONOTONIC, flags);
 	if (fd < 0)
 		return -1;
-	pthread_mutex_lock(&vt_lock);
-	struct vtime_timer *t = fd < FAKE_FD_MAX ? vtime_timer_add(&vt, fd, clk) : NULL;
+	pthread_mutex_lock(&st->vt_lock);
+	struct vtime_timer *t = fd < FAKE_FD_MAX ? vtime_timer_add(&st->vt, fd, clk) : NULL;
 	if (t)
-		atomic_store_explicit(&fake_map[fd], FD_VTIMER, memory_order_release);
-	pthread_mutex_unlock(&vt_lock);
+		atomic_store_explicit(&st->fake_map[fd], FD_VTIMER, memory_order_release);
+	pthread_mutex_unlock(&st->vt_lock);
 	if (!t) {
 		REAL(close_fn, close)(fd);
 		errno = EMFILE; /* more than VTIME_MAX_TIMERS virtual timers */
@@ -283,6 +298,8 @@ API int timerfd_create(int clk, int flags)
 
 API int timerfd_settime(int fd, int flags, const struct itimerspec *nv, struct itimerspec *old)
 {
+	struct preload_state *st = preload_state();
+
 	if (fd_kind(fd) != FD_VTIMER)
 		return REAL(timerfd_settime_fn, timerfd_settime)(fd, flags, nv, old);
 	if (!nv) {
@@ -290,10 +307,10 @@ API int timerfd_settime(int fd, int flags, const struct itimerspec *nv, struct i
 		return -1;
 	}
 	/* No stall check here: gpio_sim.c arms its timerfds with sim_lock held. */
-	pthread_mutex_lock(&vt_lock);
-	struct vtime_timer *t = vtime_timer_find(&vt, fd);
-	int rc = t ? vtime_timer_settime(&vt, t, flags, nv, old) : -EBADF;
-	pthread_mutex_unlock(&vt_lock);
+	pthread_mutex_lock(&st->vt_lock);
+	struct vtime_timer *t = vtime_timer_find(&st->vt, fd);
+	int rc = t ? vtime_timer_settime(&st->vt, t, flags, nv, old) : -EBADF;
+	pthread_mutex_unlock(&st->vt_lock);
 	if (rc < 0) {
 		errno = -rc;
 		return -1;
@@ -303,17 +320,19 @@ API int timerfd_settime(int fd, int flags, const struct itimerspec *nv, struct i
 
 API int timerfd_gettime(int fd, struct itimerspec *cur)
 {
+	struct preload_state *st = preload_state();
+
 	if (fd_kind(fd) != FD_VTIMER)
 		return REAL(timerfd_gettime_fn, timerfd_gettime)(fd, cur);
 	if (!cur) {
 		errno = EFAULT;
 		return -1;
 	}
-	pthread_mutex_lock(&vt_lock);
-	struct vtime_timer *t = vtime_timer_find(&vt, fd);
+	pthread_mutex_lock(&st->vt_lock);
+	struct vtime_timer *t = vtime_timer_find(&st->vt, fd);
 	if (t)
-		vtime_timer_gettime(&vt, t, cur);
-	pthread_mutex_unlock(&vt_lock);
+		vtime_timer_gettime(&st->vt, t, cur);
+	pthread_mutex_unlock(&st->vt_lock);
 	if (!t) {
 		errno = EBADF;
 		return -1;
@@ -325,16 +344,18 @@ API int timerfd_gettime(int fd, struct itimerspec *cur)
  * O_NONBLOCK; a blocking read of a disarmed timer blocks for real, as on Linux. */
 ssize_t vt_timer_read(int fd, void *buf, size_t n)
 {
+	struct preload_state *st = preload_state();
+
 	if (n < sizeof(uint64_t)) {
 		errno = EINVAL;
 		return -1;
 	}
 	for (;;) {
-		pthread_mutex_lock(&vt_lock);
-		struct vtime_timer *t = vtime_timer_find(&vt, fd);
-		uint64_t k = t ? vtime_timer_consume(&vt, t) : 0;
+		pthread_mutex_lock(&st->vt_lock);
+		struct vtime_timer *t = vtime_timer_find(&st->vt, fd);
+		uint64_t k = t ? vtime_timer_consume(&st->vt, t) : 0;
 		int64_t next = t ? vtime_timer_next(t) : VTIME_NEVER;
-		pthread_mutex_unlock(&vt_lock);
+		pthread_mutex_unlock(&st->vt_lock);
 		if (k) {
 			memcpy(buf, &k, sizeof(k));
 			return (ssize_t)sizeof(k);
@@ -346,7 +367,7 @@ ssize_t vt_timer_read(int fd, void *buf, size_t n)
 		}
 		if (!t || next == VTIME_NEVER)
 			return REAL(read_fn, read)(fd, buf, n);
-		vtime_advance_to(&vt, next);
+		vtime_advance_to(&st->vt, next);
 	}
 }
 
@@ -364,6 +385,7 @@ struct vwait {
 /* timeout_ns < 0: none.  *left (may be NULL): time left of the timeout on return. */
 static int vt_wait(const struct vwait *w, int64_t timeout_ns, int64_t *left)
 {
+	struct preload_state *st = preload_state();
 	int64_t now = vt_read();
 	int64_t deadline = timeout_ns < 0 ? VTIME_NEVER : add_sat(now, timeout_ns);
 	int r;
@@ -371,7 +393,7 @@ static int vt_wait(const struct vwait *w, int64_t timeout_ns, int64_t *left)
 	for (;;) {
 		int64_t next = VTIME_NEVER;
 		r = w->probe(w->ctx, &next);
-		now = vtime_mono(&vt);
+		now = vtime_mono(&st->vt);
 		if (r != 0 || timeout_ns == 0 || now >= deadline)
 			break;
 		int64_t wake = next < deadline ? next : deadline;
@@ -379,7 +401,7 @@ static int vt_wait(const struct vwait *w, int64_t timeout_ns, int64_t *left)
 			r = w->block(w->ctx);
 			break;
 		}
-		vtime_advance_to(&vt, wake);
+		vtime_advance_to(&st->vt, wake);
 	}
 	if (left)
 		*left = deadline == VTIME_NEVER ? -1 : deadline > now ? deadline - now : 0;
@@ -408,25 +430,26 @@ static int poll_real(struct poll_ctx *c, bool block)
 
 static int poll_probe(void *vctx, int64_t *next)
 {
+	struct preload_state *st = preload_state();
 	struct poll_ctx *c = vctx;
 	int r = poll_real(c, false);
 
 	if (r < 0 || !c->nv)
 		return r;
-	pthread_mutex_lock(&vt_lock);
+	pthread_mutex_lock(&st->vt_lock);
 	for (unsigned k = 0; k < c->nv; k++) {
 		struct pollfd *p = &c->fds[c->vidx[k]];
-		struct vtime_timer *t = vtime_timer_find(&vt, ~p->fd);
+		struct vtime_timer *t = vtime_timer_find(&st->vt, ~p->fd);
 		if (!t || !(p->events & POLLIN))
 			continue;
-		if (vtime_timer_pending(&vt, t)) {
+		if (vtime_timer_pending(&st->vt, t)) {
 			p->revents = POLLIN;
 			r++;
 		} else if (vtime_timer_next(t) < *next) {
 			*next = vtime_timer_next(t);
 		}
 	}
-	pthread_mutex_unlock(&vt_lock);
+	pthread_mutex_unlock(&st->vt_lock);
 	return r;
 }
 
@@ -454,7 +477,7 @@ static int vt_poll(struct pollfd *fds, nfds_t n, int64_t timeout_ns, const sigse
 
 API int poll(struct pollfd *fds, nfds_t n, int timeout)
 {
-	if (!vt_on)
+	if (!preload_state()->vt_on)
 		return REAL(poll_fn, poll)(fds, n, timeout);
 	return vt_poll(fds, n, timeout < 0 ? -1 : (int64_t)timeout * 1000000ll, NULL, false);
 }
@@ -469,7 +492,7 @@ API int __poll_chk(struct pollfd *fds, nfds_t n, int timeout, size_t fdslen)
 
 API int ppoll(struct pollfd *fds, nfds_t n, const struct timespec *tmo, const sigset_t *mask)
 {
-	if (!vt_on)
+	if (!preload_state()->vt_on)
 		return REAL(ppoll_fn, ppoll)(fds, n, tmo, mask);
 	if (tmo && !vtime_ts_valid(tmo)) {
 		errno = EINVAL;
@@ -516,24 +539,25 @@ static int select_real(struct select_ctx *c, bool block)
 
 static int select_probe(void *vctx, int64_t *next)
 {
+	struct preload_state *st = preload_state();
 	struct select_ctx *c = vctx;
 	int r = select_real(c, false);
 
 	if (r < 0 || !c->nv)
 		return r;
-	pthread_mutex_lock(&vt_lock);
+	pthread_mutex_lock(&st->vt_lock);
 	for (unsigned k = 0; k < c->nv; k++) {
-		struct vtime_timer *t = vtime_timer_find(&vt, c->vfd[k]);
+		struct vtime_timer *t = vtime_timer_find(&st->vt, c->vfd[k]);
 		if (!t)
 			continue;
-		if (vtime_timer_pending(&vt, t)) {
+		if (vtime_timer_pending(&st->vt, t)) {
 			FD_SET(c->vfd[k], &c->out[0]);
 			r++;
 		} else if (vtime_timer_next(t) < *next) {
 			*next = vtime_timer_next(t);
 		}
 	}
-	pthread_mutex_unlock(&vt_lock);
+	pthread_mutex_unlock(&st->vt_lock);
 	return r;
 }
 
@@ -572,7 +596,7 @@ static int vt_select(int nfds, fd_set *rd, fd_set *wr, fd_set *ex, int64_t timeo
 API int select(int nfds, fd_set *restrict rd, fd_set *restrict wr, fd_set *restrict ex,
 	       struct timeval *restrict tmo)
 {
-	if (!vt_on || nfds < 0 || nfds > FD_SETSIZE)
+	if (!preload_state()->vt_on || nfds < 0 || nfds > FD_SETSIZE)
 		return REAL(select_fn, select)(nfds, rd, wr, ex, tmo);
 	if (tmo && (tmo->tv_sec < 0 || tmo->tv_usec < 0 || tmo->tv_usec >= 1000000)) {
 		errno = EINVAL;
@@ -592,7 +616,7 @@ API int select(int nfds, fd_set *restrict rd, fd_set *restrict wr, fd_set *restr
 API int pselect(int nfds, fd_set *restrict rd, fd_set *restrict wr, fd_set *restrict ex,
 		const struct timespec *restrict tmo, const sigset_t *restrict mask)
 {
-	if (!vt_on || nfds < 0 || nfds > FD_SETSIZE)
+	if (!preload_state()->vt_on || nfds < 0 || nfds > FD_SETSIZE)
 		return REAL(pselect_fn, pselect)(nfds, rd, wr, ex, tmo, mask);
 	if (tmo && !vtime_ts_valid(tmo)) {
 		errno = EINVAL;
@@ -603,14 +627,15 @@ API int pselect(int nfds, fd_set *restrict rd, fd_set *restrict wr, fd_set *rest
 
 API int epoll_ctl(int epfd, int op, int fd, struct epoll_event *ev)
 {
+	struct preload_state *st = preload_state();
 	int r = REAL(epoll_ctl_fn, epoll_ctl)(epfd, op, fd, ev);
 
 	if (r < 0 || fd_kind(fd) != FD_VTIMER)
 		return r;
-	pthread_mutex_lock(&vt_lock);
-	struct vtime_timer *t = vtime_timer_find(&vt, fd);
-	int rc = t ? vtime_epoll_ctl(&vt, epfd, op, t, ev) : 0;
-	pthread_mutex_unlock(&vt_lock);
+	pthread_mutex_lock(&st->vt_lock);
+	struct vtime_timer *t = vtime_timer_find(&st->vt, fd);
+	int rc = t ? vtime_epoll_ctl(&st->vt, epfd, op, t, ev) : 0;
+	pthread_mutex_unlock(&st->vt_lock);
 	if (rc < 0) {
 		/* more epoll sets than VTIME_MAX_EPOLL: undo, so the two views agree */
 		if (op == EPOLL_CTL_ADD)
@@ -630,14 +655,15 @@ struct epoll_ctx {
 
 static int epoll_probe(void *vctx, int64_t *next)
 {
+	struct preload_state *st = preload_state();
 	struct epoll_ctx *c = vctx;
 	int r = REAL(epoll_pwait_fn, epoll_pwait)(c->epfd, c->ev, c->max, 0, c->mask);
 
 	if (r < 0)
 		return r;
-	pthread_mutex_lock(&vt_lock);
-	r += vtime_epoll_ready(&vt, c->epfd, c->ev + r, c->max - r, next);
-	pthread_mutex_unlock(&vt_lock);
+	pthread_mutex_lock(&st->vt_lock);
+	r += vtime_epoll_ready(&st->vt, c->epfd, c->ev + r, c->max - r, next);
+	pthread_mutex_unlock(&st->vt_lock);
 	return r;
 }
 
@@ -662,7 +688,7 @@ static int vt_epoll(int epfd, struct epoll_event *ev, int max, int timeout,
 
 API int epoll_wait(int epfd, struct epoll_event *ev, int max, int timeout)
 {
-	if (!vt_on)
+	if (!preload_state()->vt_on)
 		return REAL(epoll_pwait_fn, epoll_pwait)(epfd, ev, max, timeout, NULL);
 	return vt_epoll(epfd, ev, max, timeout, NULL);
 }
@@ -670,7 +696,7 @@ API int epoll_wait(int epfd, struct epoll_event *ev, int max, int timeout)
 API int epoll_pwait(int epfd, struct epoll_event *ev, int max, int timeout,
 		    const sigset_t *mask)
 {
-	if (!vt_on)
+	if (!preload_state()->vt_on)
 		return REAL(epoll_pwait_fn, epoll_pwait)(epfd, ev, max, timeout, mask);
 	return vt_epoll(epfd, ev, max, timeout, mask);
 }
