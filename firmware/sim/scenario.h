@@ -87,7 +87,7 @@ struct scn_fault {
 	double delay_ms;      /* slow: extra time per transfer */
 	int err;              /* lockup: errno of the failing transfers (ETIMEDOUT or EIO) */
 	int who_am_i;         /* who_am_i: the value read */
-	unsigned seen;        /* keys given (bit per key) */
+	uint64_t seen;        /* keys given (bit per key of the parser's table) */
 };
 
 struct scn_vtime {
