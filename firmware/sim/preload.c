@@ -79,6 +79,7 @@ static struct preload_state state = {
 	.sim_lock = PTHREAD_MUTEX_INITIALIZER,
 	.faults = { .next_event = FAULTS_NEVER, .next_stall = FAULTS_NEVER },
 	.stall_at = FAULTS_NEVER,
+	.vt_once = PTHREAD_ONCE_INIT,
 	.vt_lock = PTHREAD_MUTEX_INITIALIZER,
 	.bus_bit_ns = 2500.0,
 };
@@ -131,12 +132,13 @@ static int fault_hook(void *ctx, struct chip *c, int64_t now, int64_t *extra_ns)
 	return sim_faults_transfer(&state.faults, c, now, extra_ns);
 }
 
-static void sim_init(void)
+static void sim_setup(void)
 {
 	const char *path = getenv("IMUSIM_SCENARIO");
 	const char *e;
 	int64_t now;
 
+	vt_configure(); /* normally done already by the constructor */
 	scenario_defaults(&scn);
 	if (path && *path && scenario_load(&scn, path, state.error, sizeof(state.error)))
 		goto bad;
@@ -183,6 +185,14 @@ static void sim_init(void)
 	return;
 bad:
 	fprintf(stderr, "imusim: %s\n", state.error);
+}
+
+/* The simulator from the scenario and the environment; the getrandom stream from the seed
+ * even when the setup failed (then the seed as far as it was read). */
+static void sim_init(void)
+{
+	sim_setup();
+	state.random_key = sim_random_key(scn.seed);
 }
 
 /* Set the simulator up once (sim_init), on first use; also called by the virtual-time

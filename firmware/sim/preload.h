@@ -7,6 +7,7 @@
  *                   (open*, close, dup*, ioctl, read, write), trace and fault hooks;
  *   preload_time.c  virtual time (clocks, sleeps, timerfd_*, poll, ppoll, select, pselect,
  *                   epoll_*), and bus time / host stalls (bus_begin, bus_end).
+ *   preload_random.c  deterministic getrandom, getentropy (a stream of the scenario seed).
  *
  * This header declares exactly what the two share: the real-function lookup, one struct of
  * shared state behind one accessor, preload_state(), and the bus-time hooks.  The struct is
@@ -76,10 +77,15 @@ struct preload_state {
 	_Atomic unsigned char fake_map[FAKE_FD_MAX]; /* fd -> FD_I2C, FD_VTIMER or 0 */
 	/* Virtual time: on/off is decided in the constructor, before main and before any
 	 * thread. */
+	pthread_once_t vt_once;            /* vt_configure() */
 	bool vt_on;
 	struct vtime vt;                   /* its timers are guarded by vt_lock */
 	pthread_mutex_t vt_lock;
 	double bus_bit_ns;                 /* 1e9 / bus_speed_hz */
+	/* getrandom/getentropy stream (preload_random.c): key from the seed, set by sim_init;
+	 * the next word's index. */
+	uint64_t random_key;
+	_Atomic uint64_t random_next;
 };
 
 /* The library's one shared state (a static object of preload.c; never NULL). */
@@ -95,7 +101,12 @@ static inline unsigned fd_kind(int fd)
 		       : 0;
 }
 
-/* ---- bus time and host stalls, virtual timerfd reads (preload_time.c) ----------------- */
+/* ---- virtual time, bus time and host stalls, virtual timerfd reads (preload_time.c) --- */
+
+/* Once: virtual time on or off from IMUSIM_VIRTUAL_TIME (the constructor and sim_init call
+ * it, so vt_on is known whichever comes first): on = the clocks start at their defaults and
+ * the models read the virtual clock; a bad value is reported and left in error. */
+PRELOAD_HIDDEN void vt_configure(void);
 
 /* What a bus transfer cost: its SCL clocks and the extra time of the fault hook. */
 struct bus_cost {
@@ -111,5 +122,12 @@ PRELOAD_HIDDEN int64_t bus_begin(void);
 PRELOAD_HIDDEN void bus_end(struct bus_cost cost);
 /* read() of an fd whose kind is FD_VTIMER. */
 PRELOAD_HIDDEN ssize_t vt_timer_read(int fd, void *buf, size_t n);
+
+/* ---- getrandom / getentropy (preload_random.c) ---------------------------------------- */
+
+#define SIM_RANDOM_SALT 0x52414E444F4D2121ull /* "RANDOM!!" */
+
+/* The stream key of a scenario seed: sim_noise_mix64(seed ^ SIM_RANDOM_SALT). */
+PRELOAD_HIDDEN uint64_t sim_random_key(uint64_t seed);
 
 #endif

@@ -131,7 +131,7 @@ static int64_t vt_model_now(void)
 	return vtime_mono(&preload_state()->vt);
 }
 
-__attribute__((constructor)) static void vt_setup(void)
+static void vt_configure_now(void)
 {
 	struct preload_state *st = preload_state();
 	const char *e = getenv("IMUSIM_VIRTUAL_TIME");
@@ -147,7 +147,20 @@ __attribute__((constructor)) static void vt_setup(void)
 	vtime_init(&st->vt, VTIME_DEFAULT_MONO_NS, VTIME_DEFAULT_REAL_NS);
 	simclock_set_source(vt_model_now);
 	st->vt_on = true;
-	sim_init_once(); /* the scenario sets the epoch */
+}
+
+void vt_configure(void)
+{
+	pthread_once(&preload_state()->vt_once, vt_configure_now);
+}
+
+/* Before main: virtual time on or off, and with it on the simulator set up (the scenario sets
+ * the epoch before the program reads a clock). */
+__attribute__((constructor)) static void vt_setup(void)
+{
+	vt_configure();
+	if (preload_state()->vt_on)
+		sim_init_once();
 }
 
 static int64_t add_sat(int64_t a, int64_t b)
