@@ -60,6 +60,7 @@ static int address(struct i2cdev_bus *bus, uint16_t addr, bool ten, struct chip 
 	struct chip *c = find_chip(bus, addr);
 	if (!c)
 		return -ENXIO;
+	bus->last_chips |= 1u << c->id;
 	int rc = c->ops->ack(c, now);
 	if (rc)
 		return rc;
@@ -98,10 +99,14 @@ static int begin_transfer(struct i2cdev_bus *bus, uint16_t addr, bool rd, int64_
 {
 	bus->last_bits = 0;
 	bus->last_extra_ns = 0;
+	bus->last_transfer = true;
 	if (!bus->fault)
 		return 0;
-	int rc = bus->fault(bus->fault_ctx, find_chip(bus, addr), now, &bus->last_extra_ns);
+	struct chip *c = find_chip(bus, addr);
+	int rc = bus->fault(bus->fault_ctx, c, now, &bus->last_extra_ns);
 	if (rc) {
+		if (c)
+			bus->last_chips |= 1u << c->id;
 		bus->last_bits = 11; /* START, address byte + (missing) ACK, STOP */
 		trace(bus, now, addr, rd ? 'R' : 'W', 0, NULL, 0, rc);
 	}
@@ -260,6 +265,8 @@ long sim_i2c_ioctl(struct i2cdev_bus *bus, struct i2cdev_file *f, unsigned long 
 {
 	bus->last_bits = 0;
 	bus->last_extra_ns = 0;
+	bus->last_transfer = false;
+	bus->last_chips = 0;
 	switch (req) {
 	case I2C_SLAVE:
 	case I2C_SLAVE_FORCE:
@@ -300,6 +307,7 @@ long sim_i2c_ioctl(struct i2cdev_bus *bus, struct i2cdev_file *f, unsigned long 
 ssize_t sim_i2c_read(struct i2cdev_bus *bus, struct i2cdev_file *f, void *buf, size_t n,
 		    int64_t now)
 {
+	bus->last_chips = 0;
 	if (n > I2CDEV_MAX_MSG_LEN)
 		n = I2CDEV_MAX_MSG_LEN;
 	int rc = begin_transfer(bus, f->addr, true, now);
@@ -314,6 +322,7 @@ ssize_t sim_i2c_write(struct i2cdev_bus *bus, struct i2cdev_file *f, const void 
 {
 	uint8_t tmp[I2CDEV_MAX_MSG_LEN];
 
+	bus->last_chips = 0;
 	if (n > I2CDEV_MAX_MSG_LEN)
 		n = I2CDEV_MAX_MSG_LEN;
 	memcpy(tmp, buf, n);

@@ -13,6 +13,13 @@
  * plus 1 for the STOP; a message whose address is not ACKed costs 1 + 9 and ends the
  * transfer.  bus->last_extra_ns is the extra time the fault hook added (slow transfers,
  * timeouts).  Calls that fail before reaching the wire (EINVAL ...) cost 0.
+ *
+ * Transfers.  bus->last_transfer tells whether the last call was a transfer that reached the
+ * adapter (an I2C_RDWR or I2C_SMBUS ioctl, a read or a write past the argument checks,
+ * successful or not; a fault that fails it still counts), and bus->last_chips which chips it
+ * addressed: bit c->id for every chip on the bus at the address of one of its messages,
+ * whether it ACKed or not (for a transfer failed by the fault hook: the chip at its first
+ * address).
  */
 #ifndef IMUSIM_I2CDEV_H
 #define IMUSIM_I2CDEV_H
@@ -51,6 +58,8 @@ struct i2cdev_bus {
 	int64_t timeout_ns;     /* adapter timeout: I2C_TIMEOUT (10 ms units); default 1 s (HZ) */
 	uint64_t last_bits;     /* SCL clocks of the last call (see above) */
 	int64_t last_extra_ns;  /* extra time of the last call (fault hook) */
+	bool last_transfer;     /* the last call was a transfer (see above) */
+	unsigned last_chips;    /* the chips it addressed: bit chip->id */
 };
 
 /* Per-open-file state (the kernel's i2c_client of the fd). */

@@ -284,12 +284,15 @@ static mode_t open_mode(int flags, va_list ap)
 	return 0;
 }
 
-/* End of a bus call (sim_lock held by the caller, released here): the mirror of the next
- * stall, and what the transfer cost, for bus_end() to let pass without the lock. */
-static struct bus_cost bus_unlock(void)
+/* End of a bus call that returned ok or not (sim_lock held by the caller, released here):
+ * the transfer counted in the truth record, the mirror of the next stall, and what the
+ * transfer cost, for bus_end() to let pass without the lock. */
+static struct bus_cost bus_unlock(bool ok)
 {
 	struct bus_cost cost = { state.bus.last_bits, state.bus.last_extra_ns };
 
+	if (state.bus.last_transfer)
+		sim_truth_transfer(state.bus.last_chips, ok);
 	if (state.faults_started)
 		atomic_store(&state.stall_at, state.faults.next_stall);
 	pthread_mutex_unlock(&state.sim_lock);
@@ -466,7 +469,7 @@ API int ioctl(int fd, unsigned long req, ...)
 	int64_t now = bus_begin();
 	pthread_mutex_lock(&state.sim_lock);
 	long r = sim_i2c_ioctl(&state.bus, &files[fd], req, arg, now);
-	bus_end(bus_unlock());
+	bus_end(bus_unlock(r >= 0));
 	if (r < 0) {
 		errno = (int)-r;
 		return -1;
@@ -484,7 +487,7 @@ API ssize_t read(int fd, void *buf, size_t n)
 	int64_t now = bus_begin();
 	pthread_mutex_lock(&state.sim_lock);
 	ssize_t r = sim_i2c_read(&state.bus, &files[fd], buf, n, now);
-	bus_end(bus_unlock());
+	bus_end(bus_unlock(r >= 0));
 	if (r < 0) {
 		errno = (int)-r;
 		return -1;
@@ -499,7 +502,7 @@ API ssize_t write(int fd, const void *buf, size_t n)
 	int64_t now = bus_begin();
 	pthread_mutex_lock(&state.sim_lock);
 	ssize_t r = sim_i2c_write(&state.bus, &files[fd], buf, n, now);
-	bus_end(bus_unlock());
+	bus_end(bus_unlock(r >= 0));
 	if (r < 0) {
 		errno = (int)-r;
 		return -1;

@@ -41,6 +41,8 @@ static struct {
 	size_t nfaults, capfaults;
 	struct truth_note *notes;
 	size_t nnotes, capnotes;
+	uint64_t transfers[SIM_TRUTH_CHIPS], transfers_ok[SIM_TRUTH_CHIPS];
+	uint64_t bus_transfers;
 	bool have_scn;
 	struct scenario scn;
 	bool incomplete;
@@ -97,6 +99,18 @@ void sim_truth_run_end(unsigned chip_id, int64_t now)
 	size_t n = T.nruns[chip_id];
 	if (n && T.runs[chip_id][n - 1].open)
 		close_run(&T.runs[chip_id][n - 1], now, "run_end");
+	pthread_mutex_unlock(&T.lock);
+}
+
+void sim_truth_transfer(unsigned chip_mask, bool ok)
+{
+	pthread_mutex_lock(&T.lock);
+	T.bus_transfers++;
+	for (unsigned c = 0; c < SIM_TRUTH_CHIPS; c++)
+		if (chip_mask & (1u << c)) {
+			T.transfers[c]++;
+			T.transfers_ok[c] += ok;
+		}
 	pthread_mutex_unlock(&T.lock);
 }
 
@@ -176,6 +190,9 @@ void sim_truth_clear(void)
 	T.faults = NULL;
 	T.notes = NULL;
 	T.nfaults = T.capfaults = T.nnotes = T.capnotes = 0;
+	memset(T.transfers, 0, sizeof(T.transfers));
+	memset(T.transfers_ok, 0, sizeof(T.transfers_ok));
+	T.bus_transfers = 0;
 	T.have_scn = T.incomplete = T.used = false;
 	pthread_mutex_unlock(&T.lock);
 }
@@ -435,8 +452,10 @@ static int write_locked(const char *path, int64_t now)
 				(unsigned long long)counts[r], (unsigned long long)total);
 			total += counts[r];
 		}
-		fprintf(f, "%s],\n      \"samples\": %llu,\n      \"instants_file\": ",
-			n ? "\n      " : "", (unsigned long long)total);
+		fprintf(f, "%s],\n      \"samples\": %llu,\n      \"transfers\": %llu,\n"
+			   "      \"transfers_ok\": %llu,\n      \"instants_file\": ",
+			n ? "\n      " : "", (unsigned long long)total,
+			(unsigned long long)T.transfers[c], (unsigned long long)T.transfers_ok[c]);
 		if (n) {
 			snprintf(ipath, plen + 32, "%s.%s.instants", path, chip_key[c]);
 			const char *base = strrchr(ipath, '/');
@@ -446,9 +465,10 @@ static int write_locked(const char *path, int64_t now)
 		} else {
 			fputs("null", f);
 		}
-		fprintf(f, "\n    }%s\n", c + 1 < SIM_TRUTH_CHIPS ? "," : "");
+		fputs("\n    },\n", f);
 		free(counts);
 	}
+	fprintf(f, "    \"bus\": {\"transfers\": %llu}\n", (unsigned long long)T.bus_transfers);
 	fputs("  },\n  \"faults\": [", f);
 	for (size_t i = 0; i < T.nfaults; i++) {
 		const struct truth_fault *ft = &T.faults[i];

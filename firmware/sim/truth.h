@@ -2,8 +2,9 @@
  * truth.h - what the simulator really did, written next to the recording for tests to compare
  * (docs/simulator.md "Truth file").
  *
- * Records, per chip, every active run (its sample clock and how many samples it produced) and,
- * globally, every injected fault and free-form notes.  At library exit (a destructor) the
+ * Records, per chip, every active run (its sample clock and how many samples it produced) and
+ * the bus transfers addressed to it, and, globally, the bus transfers, every injected fault
+ * and free-form notes.  At library exit (a destructor) the
  * record is written to $IMUSIM_TRUTH (set by `imusim --truth PATH`) as JSON, plus one file
  * PATH.<chip>.instants per chip that ran: a .npy array of int64, the true instant (ns, the
  * simulator clock) of every produced sample of every run, in order.  Nothing is written if
@@ -19,6 +20,7 @@
 #ifndef IMUSIM_TRUTH_H
 #define IMUSIM_TRUTH_H
 
+#include <stdbool.h>
 #include <stdint.h>
 
 #include "sampleclock.h"
@@ -35,6 +37,11 @@ void sim_truth_run_end(unsigned chip_id, int64_t now);
  * [t_start_ns, t_end_ns] (equal for an instantaneous one); detail may be NULL. */
 void sim_truth_fault(const char *chip, const char *type, int64_t t_start_ns, int64_t t_end_ns,
 		     const char *detail);
+/* One bus transfer (an I2C_RDWR or I2C_SMBUS ioctl, a read or a write that reached the
+ * adapter) that addressed the chips of chip_mask (bit chip_id; 0 = none), successful (ok) or
+ * not: counted for the bus and for each of those chips.  Counting alone does not make the
+ * record worth writing (see above). */
+void sim_truth_transfer(unsigned chip_mask, bool ok);
 /* A free-form key/value pair in the "notes" object (a repeated key keeps the last value). */
 void sim_truth_note(const char *key, const char *value);
 /* The scenario as effectively used (copied).  If never called, the writer derives it from

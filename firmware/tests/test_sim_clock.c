@@ -198,6 +198,10 @@ static void test_truth_file(void **state)
 	sim_truth_run_end(1, 3 * NS);
 	sim_truth_fault("gyro", "nack", 4 * NS, 4 * NS + 500, "rate=0.1 \"burst\"");
 	sim_truth_note("daemon", "imulogd");
+	sim_truth_transfer(1u << 0, true);
+	sim_truth_transfer(1u << 0, false);
+	sim_truth_transfer(1u << 0 | 1u << 1, true);
+	sim_truth_transfer(0, false); /* an absent address: the bus only */
 	assert_int_equal(sim_truth_write(path, 6 * NS), 0);
 
 	size_t len;
@@ -223,6 +227,13 @@ static void test_truth_file(void **state)
 	assert_non_null(strstr(j, "\"type\": \"nack\", \"t_start_ns\": 4000000000, "
 				  "\"t_end_ns\": 4000000500, \"detail\": \"rate=0.1 \\\"burst\\\"\""));
 	assert_non_null(strstr(j, "\"daemon\": \"imulogd\""));
+	snprintf(want, sizeof(want), "\"samples\": %llu,\n      \"transfers\": 3,\n"
+		 "      \"transfers_ok\": 2,\n", (unsigned long long)(n1 + n2));
+	assert_non_null(strstr(j, want));
+	snprintf(want, sizeof(want), "\"samples\": %llu,\n      \"transfers\": 1,\n"
+		 "      \"transfers_ok\": 1,\n", (unsigned long long)na);
+	assert_non_null(strstr(j, want));
+	assert_non_null(strstr(j, "\"bus\": {\"transfers\": 4}\n  },\n  \"faults\""));
 	free(j);
 
 	/* the instants: .npy int64, one per produced sample, run after run */
@@ -252,6 +263,11 @@ static void test_truth_file(void **state)
 	rmdir(dir);
 	/* an unwritable place fails with errno, and leaves nothing behind */
 	assert_int_equal(sim_truth_write("/nonexistent-dir/x.json", 0), -1);
+	sim_truth_clear();
+	/* counting transfers alone does not make a process write a truth file */
+	assert_int_equal(T.bus_transfers, 0);
+	sim_truth_transfer(1u << 1, true);
+	assert_false(T.used);
 	sim_truth_clear();
 }
 

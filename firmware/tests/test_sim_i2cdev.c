@@ -274,6 +274,47 @@ static void test_bus_bits_per_transfer(void **state)
 	assert_int_equal(r->bus.last_bits, 0);
 }
 
+/* Which calls are transfers, and which chips each addressed (bit chip->id). */
+static void test_transfer_and_its_chips(void **state)
+{
+	struct rig *r = *state;
+	uint8_t b[7], reg = 0x0C;
+	unsigned long funcs;
+
+	assert_int_equal(reg_read(r, 0x21, 0x00, b, 7, 0), 2);
+	assert_true(r->bus.last_transfer);
+	assert_int_equal(r->bus.last_chips, 1u << r->g.chip.id);
+	/* one transfer to both chips; an absent address adds nothing */
+	struct i2c_msg two[3] = { { 0x21, 0, 1, &reg }, { 0x1D, I2C_M_RD, 1, b },
+				  { 0x50, I2C_M_RD, 1, b } };
+	assert_int_equal(rdwr(r, two, 3, 0), -ENXIO);
+	assert_true(r->bus.last_transfer);
+	assert_int_equal(r->bus.last_chips, (1u << r->g.chip.id) | (1u << r->a.chip.id));
+	assert_int_equal(reg_read(r, 0x50, 0x00, b, 1, 0), -ENXIO);
+	assert_true(r->bus.last_transfer);
+	assert_int_equal(r->bus.last_chips, 0);
+	/* a chip that does not ACK is still addressed (MMA soft-reset window) */
+	uint8_t rst[2] = { MMA_REG_CTRL_REG2, MMA_CTRL2_RST };
+	struct i2c_msg m = { 0x1D, 0, 2, rst };
+	assert_int_equal(rdwr(r, &m, 1, 0), 1);
+	assert_int_equal(reg_read(r, 0x1D, 0x0D, b, 1, 1), -EREMOTEIO);
+	assert_true(r->bus.last_transfer);
+	assert_int_equal(r->bus.last_chips, 1u << r->a.chip.id);
+	/* read() and write() are transfers to the I2C_SLAVE address */
+	r->file.addr = 0x21;
+	assert_int_equal(sim_i2c_read(&r->bus, &r->file, b, 1, 0), 1);
+	assert_true(r->bus.last_transfer);
+	assert_int_equal(r->bus.last_chips, 1u << r->g.chip.id);
+	/* not transfers: other ioctls, and calls refused before the bus */
+	assert_int_equal(sim_i2c_ioctl(&r->bus, &r->file, I2C_FUNCS, (unsigned long)&funcs, 0), 0);
+	assert_false(r->bus.last_transfer);
+	assert_int_equal(r->bus.last_chips, 0);
+	assert_int_equal(reg_read(r, 0x21, 0x00, b, 7, 0), 2);
+	assert_int_equal(rdwr(r, &m, 0, 0), -EINVAL);
+	assert_false(r->bus.last_transfer);
+	assert_int_equal(r->bus.last_chips, 0);
+}
+
 struct hook_log {
 	int calls;
 	struct chip *chip;
@@ -303,6 +344,8 @@ static void test_fault_hook_fails_transfers_before_the_chip(void **state)
 	r->bus.fault_ctx = &h;
 	assert_int_equal(rdwr(r, &m, 1, 7), -EREMOTEIO);
 	assert_int_equal(h.calls, 1);
+	assert_true(r->bus.last_transfer); /* failed by the hook: the first address's chip */
+	assert_int_equal(r->bus.last_chips, 1u << r->a.chip.id);
 	assert_ptr_equal(h.chip, &r->a.chip);
 	assert_int_equal(h.now, 7);
 	assert_int_equal(r->bus.last_extra_ns, 123);
@@ -353,6 +396,7 @@ int main(void)
 		cmocka_unit_test_setup(test_slave_and_smbus, rig_setup),
 		cmocka_unit_test_setup(test_read_write_fd, rig_setup),
 		cmocka_unit_test_setup(test_bus_bits_per_transfer, rig_setup),
+		cmocka_unit_test_setup(test_transfer_and_its_chips, rig_setup),
 		cmocka_unit_test_setup(test_fault_hook_fails_transfers_before_the_chip, rig_setup),
 		cmocka_unit_test_setup(test_i2c_timeout_sets_the_adapter_timeout, rig_setup),
 		cmocka_unit_test(test_scenario_parse),
