@@ -1,14 +1,22 @@
 """Golden recordings: the format and the outputs stay what they were, unless changed on purpose.
 
-``tests/data/golden-v1.0.imlog`` was written by imulogd under ``imusim --virtual-time`` with
-``tests/data/golden.ini`` (a NACK burst gives READ_ERROR events and a GAP); ``-torn`` is cut
-inside its last block and ``-flipped`` has one flipped payload byte. ``tests/data/make-golden``
-regenerates all of them and the expected JSON outputs; run it only for an intended change.
+``tests/data/golden-v1.0.imlog`` is a frozen format 1.0 recording, written by imulogd 0.1.0 under
+``imusim --virtual-time`` with ``tests/data/golden.ini`` (a NACK burst gives READ_ERROR events and
+a GAP); ``-torn`` is cut inside its last block and ``-flipped`` has one flipped payload byte.
+``golden-v1.1.imlog`` is a format 1.1 recording (FIFO gyro with DRAIN records, timer accel)
+written by ``tests/data/make_golden_v11.py`` with the independent test writer, with ``-torn``,
+``-flipped`` and ``-spliced`` (another recording's header in front of its blocks) variants.
+``golden-daemon.imlog`` is imulogd's output for the scene of the 1.0 file.
+``tests/data/make-golden`` regenerates them (never the frozen 1.0 files) and the expected JSON
+outputs; run it only for an intended change.
 
-Two things are checked:
-- today's reader gives the committed outputs for the committed files (old files stay readable);
-- today's daemon, same scene and seed, writes the same bytes as the committed file, apart from
-  the host name and the header CRC that covers it (the writer has not drifted from format v1.0).
+Three things are checked:
+- today's reader gives the committed outputs for the committed files of both versions (old files
+  stay readable);
+- the variants are damaged the way they claim;
+- today's daemon, same scene and seed, writes the same bytes as ``golden-daemon.imlog``, apart
+  from what differs per run by design: the host name, the 1.1 file and recording ids, every
+  block's file_tag and the CRCs that cover them (the writer has not drifted from the format).
 """
 
 from __future__ import annotations
@@ -44,8 +52,13 @@ def _same(a: object, b: object, where: str = "$") -> None:
         assert a == b, f"{where}: {a!r} != {b!r}; {REGEN}"
 
 
-@pytest.mark.parametrize("name", ["golden-v1.0", "golden-v1.0-torn", "golden-v1.0-flipped"])
-@pytest.mark.parametrize("command", ["info", "jitter", "allan", "analyze"])
+NAMES = ["golden-v1.0", "golden-v1.0-torn", "golden-v1.0-flipped",
+         "golden-v1.1", "golden-v1.1-torn", "golden-v1.1-flipped"]
+CASES = ([(n, c) for n in NAMES for c in ("info", "jitter", "allan", "analyze")]
+         + [("golden-v1.1-spliced", c) for c in ("info", "jitter")])
+
+
+@pytest.mark.parametrize(("name", "command"), CASES)
 def test_reader_gives_the_committed_outputs(name: str, command: str) -> None:
     extra = ["--taus", ALLAN_TAUS] if command == "allan" else []
     proc = subprocess.run(
@@ -68,6 +81,44 @@ def test_damage_is_what_the_variants_say() -> None:
     assert lost["MMA8451Q"] > 0 and lost["FXAS21002C"] == 0  # the NACK burst hit the accel
 
 
+def test_v11_variants_are_what_they_say() -> None:
+    info = {n: json.loads((DATA / f"golden-v1.1{n}.info.json").read_text())
+            for n in ("", "-torn", "-flipped", "-spliced")}
+    good = info[""]
+    assert good["format_version"] == "1.1" and good["segment_index"] == 0
+    assert good["file_id"] == good["recording_id"]
+    assert good["closed_cleanly"] and good["damaged_blocks"] == 0 and good["foreign_blocks"] == 0
+    gyro, accel = good["sensors"]
+    assert (gyro["acq_mode"], gyro["fifo_watermark"], gyro["int_wired"]) == ("fifo", 25, True)
+    assert gyro["drains"]["count"] > 0 and gyro["drains"]["overflows"] == 1
+    assert gyro["gaps_estimated"] == 1 and gyro["flags"]["TS_RECONSTRUCTED"] == gyro["samples"]
+    assert accel["acq_mode"] == "timer" and accel["poll_period_ns"] > 0
+    assert not info["-torn"]["closed_cleanly"] and info["-torn"]["torn_tail_bytes"] > 0
+    assert info["-flipped"]["damaged_blocks"] == 1
+    sp = info["-spliced"]
+    assert sp["recording_id"] != good["recording_id"]
+    assert all(s["samples"] == 0 for s in sp["sensors"]) and sp["damaged_blocks"] == 0
+    assert sp["damage"]["blocks"] == 0 and sp["foreign_blocks"] > 0
+    assert [p["kind"] for p in sp["damage"]["problems"]] == ["foreign_block"]
+
+
+def _per_run_fields_cleared(b: bytearray) -> bytearray:
+    """Zero what differs between two runs by design: the host name (header offset 40, 64 bytes),
+    the 1.1 file and recording ids (§1.2), the header CRC, each block's file_tag and CRC."""
+    hlen = int.from_bytes(b[12:16], "little")
+    n, dlen = int.from_bytes(b[136:138], "little"), int.from_bytes(b[138:140], "little")
+    b[40:104] = bytes(64)
+    if int.from_bytes(b[10:12], "little") >= 1:
+        ext = 144 + n * dlen
+        b[ext : ext + 16] = bytes(16)
+    b[hlen - 4 : hlen] = bytes(4)
+    pos = hlen
+    while pos + 32 <= len(b):
+        b[pos + 24 : pos + 32] = bytes(8)
+        pos += 32 + int.from_bytes(b[pos + 20 : pos + 24], "little")
+    return b
+
+
 def test_writer_has_not_drifted(firmware: Path, tmp_path: Path) -> None:
     path = tmp_path / "again.imlog"
     proc = subprocess.run(
@@ -76,12 +127,9 @@ def test_writer_has_not_drifted(firmware: Path, tmp_path: Path) -> None:
         capture_output=True, text=True, timeout=60, check=False,
     )
     assert proc.returncode == 0, proc.stderr
-    new, old = bytearray(path.read_bytes()), bytearray((DATA / "golden-v1.0.imlog").read_bytes())
+    new = _per_run_fields_cleared(bytearray(path.read_bytes()))
+    old = _per_run_fields_cleared(bytearray((DATA / "golden-daemon.imlog").read_bytes()))
     assert len(new) == len(old), f"length {len(new)} != {len(old)}; {REGEN}"
-    hlen = int.from_bytes(old[12:16], "little")
-    for b in (new, old):  # host name (format.md §1, offset 40, 64 bytes) and the header CRC
-        b[40:104] = bytes(64)
-        b[hlen - 4 : hlen] = bytes(4)
     if new != old:
         first = next(i for i in range(len(old)) if new[i] != old[i])
         pytest.fail(f"the daemon's output differs from the golden file at byte {first}; {REGEN}")
