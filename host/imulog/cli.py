@@ -65,6 +65,15 @@ def _add_series_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--plot", metavar="OUT.png", help="write a log-log figure (needs matplotlib)")
 
 
+_FILES_HELP = ("a recording (or .npy/text table); several segment files of one recording, or "
+               "a directory of them, are read as one recording")
+
+
+def _source(files: list[str]) -> str | list[str]:
+    """One path as itself; several (segments of one recording) as the list."""
+    return files[0] if len(files) == 1 else files
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser (used by :func:`main` and the docs)."""
     p = Parser(prog="imulog", description="Read and analyse imulog IMU recordings.")
@@ -72,11 +81,11 @@ def build_parser() -> argparse.ArgumentParser:
     sub = p.add_subparsers(dest="command", required=True, metavar="COMMAND")
 
     pi = sub.add_parser("info", help="header, sensors, samples, gaps, damage")
-    pi.add_argument("file")
+    pi.add_argument("file", nargs="+", help=_FILES_HELP)
     pi.add_argument("--json", action="store_true", help="one JSON document on stdout")
 
     pj = sub.add_parser("jitter", help="sample rate and timing statistics")
-    pj.add_argument("file")
+    pj.add_argument("file", nargs="+", help=_FILES_HELP)
     pj.add_argument("--json", action="store_true", help="one JSON document on stdout")
     pj.add_argument("--time-column", type=_nonneg_int, metavar="K",
                     help="0-based column of timestamps in seconds (.npy/text input)")
@@ -84,14 +93,14 @@ def build_parser() -> argparse.ArgumentParser:
                     help="nominal rate (default: the descriptor's ODR)")
 
     pa = sub.add_parser("allan", help="overlapping Allan deviation per axis, with intervals")
-    pa.add_argument("file")
+    pa.add_argument("file", nargs="+", help=_FILES_HELP)
     pa.add_argument("--json", action="store_true", help="one JSON document on stdout")
     _add_series_options(pa)
     pa.add_argument("--input-type", choices=("rate", "phase"), default="rate",
                     help=".npy/text data are rate samples (default) or phase (integrated)")
 
     pz = sub.add_parser("analyze", help="noise terms (Q, N, B, K, R) with intervals, readings")
-    pz.add_argument("file")
+    pz.add_argument("file", nargs="+", help=_FILES_HELP)
     pz.add_argument("--json", action="store_true", help="one JSON document on stdout")
     _add_series_options(pz)
     pz.add_argument("--psd", action="store_true",
@@ -106,6 +115,7 @@ def _run(args: argparse.Namespace) -> None:
     if getattr(args, "plot", None):  # output paths and optional packages before any work
         check_output_path(args.plot, "--plot")
         check_plot_path(args.plot)
+    args.file = _source(args.file)
     if args.command == "info":
         doc = info_report(args.file)
         _emit_json(doc) if args.json else print_info(doc)

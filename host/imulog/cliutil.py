@@ -17,6 +17,7 @@ from . import series as S
 from . import textio
 from .jitter import fit_rate
 from .reader import Recording, RecordingError, SensorInfo
+from .segments import RecordingSet, open_set
 
 __all__ = [
     "InputError",
@@ -51,17 +52,25 @@ class Parser(argparse.ArgumentParser):
         raise UsageError(message)
 
 
-def is_recording(path: str) -> bool:
-    """A ``.imlog`` file, or any file that starts with the recording magic."""
+def is_recording(path: str | Sequence[str]) -> bool:
+    """A ``.imlog`` file, any file that starts with the recording magic, a directory (of
+    segments), or several paths (segments of one recording)."""
+    if not isinstance(path, str):
+        return True
+    if os.path.isdir(path):
+        return True
     with open(path, "rb") as f:
         return path.endswith(F.SUFFIX) or f.read(len(F.MAGIC)) == F.MAGIC
 
 
-def open_recording(path: str) -> Recording:
-    """Open ``path`` as a recording, or raise RecordingError (bad magic)."""
-    if not is_recording(path):
-        raise RecordingError(f"{path}: not an imulog recording (bad magic)")
-    return Recording(path)
+def open_recording(path: str | Sequence[str]) -> Recording | RecordingSet:
+    """Open ``path`` as a recording: one file, a directory of segments or several segment files
+    (:func:`imulog.segments.open_set`); RecordingError for a file with a bad magic."""
+    paths = [path] if isinstance(path, str) else list(path)
+    for p in paths:
+        if not is_recording(p):
+            raise RecordingError(f"{p}: not an imulog recording (bad magic)")
+    return open_set(paths)
 
 
 def check_output_path(path: str, what: str) -> None:
@@ -154,9 +163,9 @@ def column_list(text: str) -> list[int | str]:
     return cols
 
 
-def load_series(path: str, *, sensor: str | None, rate_hz: float | None, unit: str | None,
-                gaps: str, input_type: str = "rate", time_column: int | None = None,
-                columns: Sequence[int | str] | None = None,
+def load_series(path: str | list[str], *, sensor: str | None, rate_hz: float | None,
+                unit: str | None, gaps: str, input_type: str = "rate",
+                time_column: int | None = None, columns: Sequence[int | str] | None = None,
                 default_units: dict[str, str] | None = None) -> list[S.Series]:
     """The series a command analyses: every sensor of a recording (or ``sensor``), or the data
     columns of a ``.npy``/text table (which needs ``rate_hz``, or a ``time_column`` to measure

@@ -21,7 +21,7 @@ __all__ = ["allan_report", "plot_allan", "print_allan"]
 ALLAN_UNITS = {"rad/s": "deg/s"}
 
 
-def allan_report(path: str, sensor: str | None = None, per_decade: int = 10,
+def allan_report(path: str | list[str], sensor: str | None = None, per_decade: int = 10,
                  taus: Sequence[float] | None = None, rate_hz: float | None = None,
                  unit: str | None = None, gaps: str = "aware", input_type: str = "rate",
                  time_column: int | None = None,

@@ -59,7 +59,7 @@ def _b_tau(fit: Any, tau: np.ndarray) -> float | None:
     return float(grid[int(np.argmin(fit.model_avar(grid)))])
 
 
-def analyze_report(path: str, sensor: str | None = None, per_decade: int = 10,
+def analyze_report(path: str | list[str], sensor: str | None = None, per_decade: int = 10,
                    taus: Sequence[float] | None = None, rate_hz: float | None = None,
                    unit: str | None = None, gaps: str = "aware", time_column: int | None = None,
                    columns: Sequence[int | str] | None = None,

@@ -18,7 +18,7 @@ from .safe import escape as e_
 __all__ = ["info_report", "print_info"]
 
 
-def info_report(path: str, max_events: int = 1000) -> dict[str, Any]:
+def info_report(path: str | list[str], max_events: int = 1000) -> dict[str, Any]:
     """Everything ``imulog info`` prints, as a JSON-ready dict (fields in docs/cli.md).
 
     Strings from the file are returned as they are (JSON escapes them; :func:`_print_info`

@@ -11,15 +11,14 @@ from typing import Any
 import numpy as np
 
 from . import textio
-from .cliutil import UsageError, fmt, is_recording
+from .cliutil import UsageError, fmt, is_recording, open_recording
 from .jitter import jitter
-from .reader import Recording
 from .series import timestamp_error_ns
 
 __all__ = ["jitter_report", "print_jitter"]
 
 
-def jitter_report(path: str, time_column: int | None = None,
+def jitter_report(path: str | list[str], time_column: int | None = None,
                   rate_hz: float | None = None) -> dict[str, Any]:
     """What ``imulog jitter`` prints, as a JSON-ready dict (fields in docs/cli.md).
 
@@ -31,7 +30,7 @@ def jitter_report(path: str, time_column: int | None = None,
         # One sensor at a time: its times and seqs, then its fit. The reader lets the file's
         # pages leave the resident set as it copies them, so the fit's temporaries, not the
         # memory map, set the peak memory.
-        with Recording(path) as rec:
+        with open_recording(path) as rec:
             for s in rec.sensors:
                 c = rec.columns(s, ("t_ns", "seq", "flags"))
                 g = rec.gaps(s).copy()
