@@ -7,7 +7,9 @@
 #                 (imusim --virtual-time); then info, jitter and allan (+ plot)
 #   make bench    benchmarks; results (with the command) written to docs/bench.md
 #   make install  imulogd to $(PREFIX)/bin (/usr/local), the data directory $(DATADIR)
-#                 (/var/lib/imulog); DESTDIR for staging
+#                 (/var/lib/imulog), the systemd unit to $(PREFIX)/lib/systemd/system, the example
+#                 config to $(SYSCONFDIR)/imulog (/etc; an existing imulogd.conf is kept);
+#                 DESTDIR for staging. CROSS_COMPILE=aarch64-linux-gnu- installs the cross build
 #   make fuzz     FUZZ_N (default 50000) seeded mutant recordings through the CLI (FUZZ_ALL=1:
 #                 every command on every mutant)
 #   make clean
@@ -25,8 +27,16 @@ OUT    := out
 
 # make install: the daemon to $(PREFIX)/bin and the data directory the README's hardware example
 # records into, both under $(DESTDIR) (for packaging).
-PREFIX  ?= /usr/local
-DATADIR ?= /var/lib/imulog
+PREFIX     ?= /usr/local
+DATADIR    ?= /var/lib/imulog
+SYSCONFDIR ?= /etc
+UNITDIR    ?= $(PREFIX)/lib/systemd/system
+CROSS_COMPILE ?=
+ifneq ($(CROSS_COMPILE),)
+DAEMON := firmware/build-$(firstword $(subst -, ,$(CROSS_COMPILE)))/imulogd
+else
+DAEMON := $(FW)/imulogd
+endif
 
 .PHONY: all firmware venv test demo bench clean install
 all: firmware venv
@@ -61,10 +71,22 @@ bench: all
 	  echo; cat $(OUT)/bench-analyze.md; echo; cat $(OUT)/bench-adev.md; } > docs/bench.md
 	@echo "results: docs/bench.md"
 
-install: firmware
+# The unit names $(PREFIX)/bin/imulogd and the config file under $(SYSCONFDIR); imulogd.conf is
+# installed only if absent (an edited one survives a reinstall); the example is always refreshed.
+install:
+	$(MAKE) -C firmware CROSS_COMPILE=$(CROSS_COMPILE)
 	install -d $(DESTDIR)$(PREFIX)/bin
-	install -m 0755 $(FW)/imulogd $(DESTDIR)$(PREFIX)/bin/imulogd
+	install -m 0755 $(DAEMON) $(DESTDIR)$(PREFIX)/bin/imulogd
 	install -d -m 0750 $(DESTDIR)$(DATADIR)
+	install -d $(DESTDIR)$(UNITDIR)
+	sed -e 's|/usr/local/bin/imulogd|$(PREFIX)/bin/imulogd|' \
+	    -e 's|/etc/imulog/|$(SYSCONFDIR)/imulog/|' -e 's|/var/lib/imulog|$(DATADIR)|' \
+	    firmware/imulogd.service > $(DESTDIR)$(UNITDIR)/imulogd.service
+	chmod 0644 $(DESTDIR)$(UNITDIR)/imulogd.service
+	install -d $(DESTDIR)$(SYSCONFDIR)/imulog
+	install -m 0644 firmware/imulogd.conf.example $(DESTDIR)$(SYSCONFDIR)/imulog/imulogd.conf.example
+	test -e $(DESTDIR)$(SYSCONFDIR)/imulog/imulogd.conf || \
+	    install -m 0644 firmware/imulogd.conf.example $(DESTDIR)$(SYSCONFDIR)/imulog/imulogd.conf
 
 clean:
 	$(MAKE) -C firmware clean

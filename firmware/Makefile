@@ -4,6 +4,11 @@
 #   make check      C unit tests (cmocka) under AddressSanitizer + UBSan, then under valgrind
 #   make asan       build/asan/imulogd (sanitizers; run under imusim with
 #                   ASAN_OPTIONS=verify_asan_link_order=0 because libimusim.so is preloaded first)
+#   make CROSS_COMPILE=aarch64-linux-gnu-
+#                   build-aarch64/imulogd only (no simulator, no tests): CC = $(CROSS_COMPILE)gcc,
+#                   libgpiod from the target's pkg-config directory (PKG_CONFIG_LIBDIR, default
+#                   /usr/lib/aarch64-linux-gnu/pkgconfig; Debian: gcc-aarch64-linux-gnu and
+#                   libgpiod-dev:arm64). docs/config.md, "Cross-compiling".
 #
 # Layout: src/*.c is the daemon (src/main.c holds main()); sim/*.c is the simulated-chip preload
 # library, except sim/imusim.c, the wrapper executable; sim/scenario.c is linked into both;
@@ -12,6 +17,17 @@
 # interposition and of real clocks, so this links cleanly).
 
 CC       ?= cc
+# Cross build: CROSS_COMPILE=<triplet>- (e.g. aarch64-linux-gnu-) builds only the daemon, into
+# build-<arch>, with the target's libgpiod (PKG_CONFIG_LIBDIR) instead of the build machine's.
+CROSS_COMPILE ?=
+ifneq ($(CROSS_COMPILE),)
+TRIPLET           := $(CROSS_COMPILE:%-=%)
+CC                := $(CROSS_COMPILE)gcc
+PKG_CONFIG_LIBDIR ?= /usr/lib/$(TRIPLET)/pkgconfig
+PKG_CONFIG        := PKG_CONFIG_PATH= PKG_CONFIG_LIBDIR=$(PKG_CONFIG_LIBDIR) pkg-config
+else
+PKG_CONFIG        := pkg-config
+endif
 VERSION  := $(shell cat ../VERSION 2>/dev/null || echo 0.0.0)
 WARN     := -Wall -Wextra -Werror -Wshadow -Wstrict-prototypes -Wmissing-prototypes -Wformat=2
 CPPFLAGS += -D_GNU_SOURCE -DIMULOG_VERSION='"$(VERSION)"' -Isrc
@@ -19,11 +35,15 @@ CFLAGS   ?= -O2 -g
 CFLAGS   += -std=c11 $(WARN)
 SANFLAGS := -fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=all
 
-GPIOD_CFLAGS := $(shell pkg-config --cflags libgpiod 2>/dev/null)
-GPIOD_LIBS   := $(shell pkg-config --libs libgpiod 2>/dev/null || echo -lgpiod)
+GPIOD_CFLAGS := $(shell $(PKG_CONFIG) --cflags libgpiod 2>/dev/null)
+GPIOD_LIBS   := $(shell $(PKG_CONFIG) --libs libgpiod 2>/dev/null || echo -lgpiod)
 CMOCKA_LIBS  := $(shell pkg-config --libs cmocka 2>/dev/null || echo -lcmocka)
 
+ifneq ($(CROSS_COMPILE),)
+B := build-$(firstword $(subst -, ,$(CROSS_COMPILE)))
+else
 B := build
+endif
 A := build/asan
 
 DAEMON_SRC := $(wildcard src/*.c)
@@ -45,7 +65,11 @@ CLIENTS    := $(CLIENT_SRC:tools/%.c=$(B)/tools/%)
 TOOLS      := $(B)/imusim_gen
 
 .PHONY: all asan check clean
+ifneq ($(CROSS_COMPILE),)
+all: $(B)/imulogd
+else
 all: $(B)/imulogd $(B)/libimusim.so $(B)/imusim $(TOOLS) $(CLIENTS)
+endif
 
 $(B)/imulogd: $(DAEMON_OBJ)
 	$(CC) $(CFLAGS) $(LDFLAGS) -o $@ $^ $(GPIOD_LIBS) -lm
@@ -106,4 +130,4 @@ check: asan $(TESTS)
 	  valgrind -q --error-exitcode=99 --leak-check=full --errors-for-leak-kinds=definite,indirect $$t; done
 
 clean:
-	rm -rf $(B)
+	rm -rf $(B) build-*

@@ -31,8 +31,8 @@ enum opt_id {
 	OPT_USER, OPT_CONFIG, OPT_CHECK_CONFIG, OPT_SELF_TEST,
 };
 
-/* A setter validates value and stores it; on a bad value it returns -EINVAL (or -ENOSYS for a
- * mode not built in) with the reason in why, e.g. "must be 0x20 or 0x21". */
+/* A setter validates value and stores it; on a bad value it returns -EINVAL with the reason in
+ * why, e.g. "must be 0x20 or 0x21". */
 typedef int (*cli_setter)(struct cli_config *c, const char *value, char *why, size_t n);
 
 struct cli_opt {
@@ -293,12 +293,18 @@ static int set_sensors(struct cli_config *c, const char *s, char *why, size_t n)
 	return 0;
 }
 
+/* A mode known but not built in is stored too: the command line may still override a file's,
+ * and cli_validate refuses it at the end ("--mode fifo is not built into this imulogd"). */
 static int set_mode(struct cli_config *c, const char *s, char *why, size_t n)
 {
 	int r = acq_mode_parse(s, &c->mode);
 
-	if (r == -ENOSYS)
-		return r;
+	if (r == -ENOSYS) {
+		for (int m = 0; strcmp(acq_mode_name((enum acq_mode)m), "?"); m++)
+			if (!strcmp(acq_mode_name((enum acq_mode)m), s))
+				c->mode = (enum acq_mode)m;
+		return 0;
+	}
 	if (r < 0)
 		return why_fail(why, n, "modes are timer, drdy, fifo");
 	return 0;
@@ -722,9 +728,6 @@ static int file_entry(void *vctx, const char *section, const char *key, const ch
 		ctx->line_of[i] = line;
 		reason[0] = '\0';
 		r = o->set(ctx->cfg, value, reason, sizeof(reason));
-		if (r == -ENOSYS)
-			return why_fail(why, n, "[%s] %s %s is not built into this imulogd", section,
-					key, value);
 		if (r < 0)
 			return why_fail(why, n, "invalid [%s] %s '%s': %s", section, key, value,
 					reason);
@@ -840,9 +843,6 @@ static int cli_pass(int argc, char **argv, struct cli_config *cfg, int pass, cha
 			continue;
 		why[0] = '\0';
 		r = o->set(cfg, optarg, why, sizeof(why));
-		if (r == -ENOSYS)
-			return fail(err, errlen, "--%s %s is not built into this imulogd", o->name,
-				    optarg);
 		if (r < 0)
 			return fail(err, errlen, "invalid --%s '%s': %s", o->name, optarg ? optarg : "",
 				    why);

@@ -268,9 +268,17 @@ static void test_mode_not_built(void **state)
 	(void)state;
 	if (acq_mode_parse("drdy", &m) == 0)
 		skip();
-	expect_error("[acquisition]\nmode = drdy\n",
-		     "F:2: [acquisition] mode drdy is not built into this imulogd");
+	expect_error("[acquisition]\nmode = drdy\n", "--mode drdy is not built into this imulogd");
 	assert_int_equal(parse_text(&c, err, "[acquisition]\nmode = timer\n"), 0);
+	/* The command line overrides a file's mode that is not built in. */
+	{
+		char path[64];
+
+		write_conf(path, "[acquisition]\nmode = drdy\n");
+		assert_int_equal(parse_conf(&c, err, path, "--mode", "timer", NULL), 0);
+		assert_int_equal(c.mode, ACQ_MODE_TIMER);
+		unlink(path);
+	}
 }
 
 /* --check-config's dump is a config file that reads back to the same configuration. */
