@@ -268,7 +268,15 @@ static void test_mode_not_built(void **state)
 	(void)state;
 	if (acq_mode_parse("drdy", &m) == 0)
 		skip();
-	expect_error("[acquisition]\nmode = drdy\n", "--mode drdy is not built into this imulogd");
+	{
+		char path[64];
+		char *argv[] = { "imulogd", "--config", path, NULL };
+
+		write_conf(path, "[acquisition]\nmode = drdy\n");
+		assert_int_equal(cli_parse(3, argv, &c, err, sizeof(err)), -EINVAL);
+		assert_string_equal(err, "--mode drdy is not built into this imulogd");
+		unlink(path);
+	}
 	assert_int_equal(parse_text(&c, err, "[acquisition]\nmode = timer\n"), 0);
 	/* The command line overrides a file's mode that is not built in. */
 	{
