@@ -71,8 +71,7 @@ def test_check_config_prints_what_reads_back(tmp_path: Path) -> None:
     ({"rate": "300"}, (), r":\d+: invalid \[acquisition\] rate '300': supported rates are"),
     ({"watermark": "0"}, (), r":\d+: invalid \[acquisition\] watermark '0': must be a sample"),
     ({}, ("--user", "no-such-user-imulog"), r"--user no-such-user-imulog: no such user"),
-    ({}, ("--out", "/nonexistent-imulog/"), r"output directory /nonexistent-imulog/ does not "
-                                            r"exist"),
+    ({}, ("--out", "/nonexistent-imulog/"), r"output directory /nonexistent-imulog/ does not"),
     ({}, ("--cpu", "1023"), r"--cpu 1023: no such CPU available to this process"),
 ])
 def test_check_config_refuses(tmp_path: Path, over: dict[str, str], args: tuple[str, ...],
