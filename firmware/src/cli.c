@@ -44,8 +44,8 @@ struct cli_opt {
 	cli_setter set;
 };
 
-static int why_fail(char *why, size_t n, const char *fmt, ...) __attribute__((format(printf, 3, 4)));
-static int why_fail(char *why, size_t n, const char *fmt, ...)
+static int fail(char *why, size_t n, const char *fmt, ...) __attribute__((format(printf, 3, 4)));
+static int fail(char *why, size_t n, const char *fmt, ...)
 {
 	va_list ap;
 
@@ -140,16 +140,16 @@ static int set_bus(struct cli_config *c, const char *s, char *why, size_t n)
 
 	if (parse_ulong(s, 10, &v)) {
 		if (v >= 0xFFFF)
-			return why_fail(why, n, "bus number out of range (0..65534)");
+			return fail(why, n, "bus number out of range (0..65534)");
 		snprintf(c->bus_path, sizeof(c->bus_path), "/dev/i2c-%lu", v);
 		c->bus_num = (uint16_t)v;
 		return 0;
 	}
 	if (s[0] != '/')
-		return why_fail(why, n, "expected a bus number or a /dev path");
+		return fail(why, n, "expected a bus number or a /dev path");
 	w = snprintf(c->bus_path, sizeof(c->bus_path), "%s", s);
 	if (w < 0 || (size_t)w >= sizeof(c->bus_path))
-		return why_fail(why, n, "path too long (at most %zu characters)",
+		return fail(why, n, "path too long (at most %zu characters)",
 				sizeof(c->bus_path) - 1);
 	c->bus_num = 0xFFFF;
 	if (sscanf(s, "/dev/i2c-%u%c", &num, &tail) == 1 && num < 0xFFFF && s[9] >= '0' && s[9] <= '9')
@@ -162,7 +162,7 @@ static int set_addr(const char *s, uint8_t a, uint8_t b, uint8_t *out, char *why
 	unsigned long v;
 
 	if (!parse_ulong(s, 0, &v) || (v != a && v != b))
-		return why_fail(why, n, "must be 0x%02X or 0x%02X", a, b);
+		return fail(why, n, "must be 0x%02X or 0x%02X", a, b);
 	*out = (uint8_t)v;
 	return 0;
 }
@@ -188,7 +188,7 @@ static int set_choice(const char *s, const unsigned int *allowed, size_t count,
 				*out = (unsigned int)v;
 				return 0;
 			}
-	return why_fail(why, n, "must be one of %s", allowed_text);
+	return fail(why, n, "must be one of %s", allowed_text);
 }
 
 static int set_gyro_range(struct cli_config *c, const char *s, char *why, size_t n)
@@ -216,24 +216,24 @@ static int set_int_line(struct cli_int_line *il, const char *s, char *why, size_
 		return 0;
 	}
 	if (strlen(s) >= sizeof(buf))
-		return why_fail(why, n, "too long (expected CHIP:LINE[:PIN] or none)");
+		return fail(why, n, "too long (expected CHIP:LINE[:PIN] or none)");
 	strcpy(buf, s);
 	last = strrchr(buf, ':');
 	if (!last)
-		return why_fail(why, n, "expected CHIP:LINE[:PIN] (e.g. gpiochip0:17:1) or none");
+		return fail(why, n, "expected CHIP:LINE[:PIN] (e.g. gpiochip0:17:1) or none");
 	*last++ = '\0';
 	prev = strrchr(buf, ':');
 	if (prev && parse_ulong(prev + 1, 10, &line)) {
 		*prev = '\0';
 		if (!parse_ulong(last, 10, &pin) || (pin != 1 && pin != 2))
-			return why_fail(why, n, "PIN must be 1 or 2 (the chip's INT1 or INT2)");
+			return fail(why, n, "PIN must be 1 or 2 (the chip's INT1 or INT2)");
 	} else if (!parse_ulong(last, 10, &line)) {
-		return why_fail(why, n, "LINE must be a line offset 0..%u", CLI_MAX_GPIO_LINE);
+		return fail(why, n, "LINE must be a line offset 0..%u", CLI_MAX_GPIO_LINE);
 	}
 	if (line > CLI_MAX_GPIO_LINE)
-		return why_fail(why, n, "LINE must be a line offset 0..%u", CLI_MAX_GPIO_LINE);
+		return fail(why, n, "LINE must be a line offset 0..%u", CLI_MAX_GPIO_LINE);
 	if (!buf[0] || strlen(buf) >= sizeof(il->chip))
-		return why_fail(why, n, "CHIP must be a gpiochip name, /dev path or label of 1..%zu "
+		return fail(why, n, "CHIP must be a gpiochip name, /dev path or label of 1..%zu "
 				"characters", sizeof(il->chip) - 1);
 	il->wired = true;
 	strcpy(il->chip, buf);
@@ -255,7 +255,7 @@ static int set_accel_int(struct cli_config *c, const char *s, char *why, size_t 
 static int set_bool(const char *s, bool *out, char *why, size_t n)
 {
 	if (!parse_bool(s, out))
-		return why_fail(why, n, "must be yes or no (true/false, on/off, 1/0)");
+		return fail(why, n, "must be yes or no (true/false, on/off, 1/0)");
 	return 0;
 }
 
@@ -276,7 +276,7 @@ static int set_sensors(struct cli_config *c, const char *s, char *why, size_t n)
 	bool gyro = false, accel = false;
 
 	if (strlen(s) >= sizeof(buf) || !*s)
-		return why_fail(why, n, "expected gyro, accel or gyro,accel");
+		return fail(why, n, "expected gyro, accel or gyro,accel");
 	strcpy(buf, s);
 	for (tok = strtok_r(buf, ",", &save); tok; tok = strtok_r(NULL, ",", &save)) {
 		if (!strcmp(tok, "gyro"))
@@ -284,10 +284,10 @@ static int set_sensors(struct cli_config *c, const char *s, char *why, size_t n)
 		else if (!strcmp(tok, "accel"))
 			accel = true;
 		else
-			return why_fail(why, n, "unknown sensor '%s' (known: gyro, accel)", tok);
+			return fail(why, n, "unknown sensor '%s' (known: gyro, accel)", tok);
 	}
 	if (!gyro && !accel)
-		return why_fail(why, n, "no sensor selected (expected gyro, accel or gyro,accel)");
+		return fail(why, n, "no sensor selected (expected gyro, accel or gyro,accel)");
 	c->use_gyro = gyro;
 	c->use_accel = accel;
 	return 0;
@@ -306,7 +306,7 @@ static int set_mode(struct cli_config *c, const char *s, char *why, size_t n)
 		return 0;
 	}
 	if (r < 0)
-		return why_fail(why, n, "modes are timer, drdy, fifo");
+		return fail(why, n, "modes are timer, drdy, fifo");
 	return 0;
 }
 
@@ -320,7 +320,7 @@ static int set_rate(struct cli_config *c, const char *s, char *why, size_t n)
 				c->rate_hz = v;
 				return 0;
 			}
-	return why_fail(why, n, "supported rates are " CLI_RATES_TEXT " Hz");
+	return fail(why, n, "supported rates are " CLI_RATES_TEXT " Hz");
 }
 
 static int set_watermark(struct cli_config *c, const char *s, char *why, size_t n)
@@ -328,7 +328,7 @@ static int set_watermark(struct cli_config *c, const char *s, char *why, size_t 
 	unsigned long v;
 
 	if (!parse_ulong(s, 10, &v) || v < 1 || v > 31)
-		return why_fail(why, n, "must be a sample count 1..31 (FIFO depth 32)");
+		return fail(why, n, "must be a sample count 1..31 (FIFO depth 32)");
 	c->fifo_watermark = (unsigned int)v;
 	return 0;
 }
@@ -340,7 +340,7 @@ static int set_int_active(struct cli_config *c, const char *s, char *why, size_t
 	else if (!strcmp(s, "low"))
 		c->int_active_high = false;
 	else
-		return why_fail(why, n, "must be high or low");
+		return fail(why, n, "must be high or low");
 	return 0;
 }
 
@@ -351,10 +351,10 @@ static int set_seconds(const char *s, double lo, double hi, bool zero_ok, const 
 	double v;
 
 	if (!parse_seconds(s, &v) || v < 0 || v > hi || (v < lo && !(zero_ok && v == 0)))
-		return why_fail(why, n, "expected %s", range_text);
+		return fail(why, n, "expected %s", range_text);
 	*out = (int64_t)llround(v * (double)NS_PER_SEC);
 	if (*out == 0 && v > 0) /* 0 means "off" / "until stopped": a tiny value must not become it */
-		return why_fail(why, n, "shorter than the clock's 1 ns (0 means %s)",
+		return fail(why, n, "shorter than the clock's 1 ns (0 means %s)",
 				zero_ok ? "off" : "until stopped");
 	return 0;
 }
@@ -364,11 +364,11 @@ static int set_duration(struct cli_config *c, const char *s, char *why, size_t n
 	double v;
 
 	if (!parse_seconds(s, &v) || v < 0 || v > CLI_MAX_DURATION_S)
-		return why_fail(why, n, "expected seconds (s/m/h suffix allowed), 0 to %.0f",
+		return fail(why, n, "expected seconds (s/m/h suffix allowed), 0 to %.0f",
 				CLI_MAX_DURATION_S);
 	c->duration_ns = (int64_t)llround(v * (double)NS_PER_SEC);
 	if (c->duration_ns == 0 && v > 0)
-		return why_fail(why, n, "shorter than the clock's 1 ns (0 means until stopped)");
+		return fail(why, n, "shorter than the clock's 1 ns (0 means until stopped)");
 	return 0;
 }
 
@@ -398,7 +398,7 @@ static int set_rotate_size(struct cli_config *c, const char *s, char *why, size_
 
 	if (!parse_number(s, "kKMG", f, &v) || v < 0 || v != floor(v) ||
 	    v > (double)CLI_MAX_ROTATE_BYTES || (v > 0 && v < (double)CLI_MIN_ROTATE_BYTES))
-		return why_fail(why, n, "expected 0 (off) or 1M to 1024G bytes (k, M, G = KiB, MiB, "
+		return fail(why, n, "expected 0 (off) or 1M to 1024G bytes (k, M, G = KiB, MiB, "
 				"GiB)");
 	c->rotate_bytes = (uint64_t)v;
 	return 0;
@@ -407,9 +407,9 @@ static int set_rotate_size(struct cli_config *c, const char *s, char *why, size_
 static int set_out(struct cli_config *c, const char *s, char *why, size_t n)
 {
 	if (!*s)
-		return why_fail(why, n, "empty path");
+		return fail(why, n, "empty path");
 	if (strlen(s) >= sizeof(c->out_buf))
-		return why_fail(why, n, "path too long (at most %zu characters)",
+		return fail(why, n, "path too long (at most %zu characters)",
 				sizeof(c->out_buf) - 1);
 	strcpy(c->out_buf, s);
 	c->out = c->out_buf;
@@ -421,7 +421,7 @@ static int set_rt_priority(struct cli_config *c, const char *s, char *why, size_
 	unsigned long v;
 
 	if (!parse_ulong(s, 10, &v) || v > 99)
-		return why_fail(why, n, "must be a SCHED_FIFO priority 1..99, or 0 (off)");
+		return fail(why, n, "must be a SCHED_FIFO priority 1..99, or 0 (off)");
 	c->rt_priority = (int)v;
 	return 0;
 }
@@ -431,7 +431,7 @@ static int set_cpu(struct cli_config *c, const char *s, char *why, size_t n)
 	long v;
 
 	if (!parse_long(s, &v) || v < -1 || v >= CPU_SETSIZE)
-		return why_fail(why, n, "must be a CPU number 0..%d, or -1 (off)", CPU_SETSIZE - 1);
+		return fail(why, n, "must be a CPU number 0..%d, or -1 (off)", CPU_SETSIZE - 1);
 	c->cpu = (int)v;
 	return 0;
 }
@@ -447,7 +447,7 @@ static int set_user(struct cli_config *c, const char *s, char *why, size_t n)
 
 	if (len >= sizeof(c->user) || s[0] == '-' || strspn(s, "abcdefghijklmnopqrstuvwxyz"
 			"ABCDEFGHIJKLMNOPQRSTUVWXYZ0123456789._-") != len)
-		return why_fail(why, n, "expected a user name (letters, digits, '.', '_', '-'; at "
+		return fail(why, n, "expected a user name (letters, digits, '.', '_', '-'; at "
 				"most %zu characters), or empty for none", sizeof(c->user) - 1);
 	strcpy(c->user, s);
 	return 0;
@@ -456,7 +456,7 @@ static int set_user(struct cli_config *c, const char *s, char *why, size_t n)
 static int set_config_path(struct cli_config *c, const char *s, char *why, size_t n)
 {
 	if (!*s || strlen(s) >= sizeof(c->config_path))
-		return why_fail(why, n, "expected a file path of 1..%zu characters",
+		return fail(why, n, "expected a file path of 1..%zu characters",
 				sizeof(c->config_path) - 1);
 	strcpy(c->config_path, s);
 	return 0;
@@ -708,12 +708,12 @@ static int file_entry(void *vctx, const char *section, const char *key, const ch
 	int r;
 
 	if (!section)
-		return why_fail(why, n, "key '%s' before any [section] (sections: bus, gyro, accel, "
+		return fail(why, n, "key '%s' before any [section] (sections: bus, gyro, accel, "
 				"acquisition, output, system)", key);
 	for (s = 0; s < CLI_N_SECTIONS && strcmp(section, cli_sections[s]); s++)
 		;
 	if (s == CLI_N_SECTIONS)
-		return why_fail(why, n, "unknown section [%s] (sections: bus, gyro, accel, "
+		return fail(why, n, "unknown section [%s] (sections: bus, gyro, accel, "
 				"acquisition, output, system)", section);
 	if (!key)
 		return 0;
@@ -723,18 +723,18 @@ static int file_entry(void *vctx, const char *section, const char *key, const ch
 		if (!o->section || strcmp(o->section, section) || strcmp(o->key, key))
 			continue;
 		if (ctx->line_of[i])
-			return why_fail(why, n, "duplicate key '%s' in [%s] (first set on line %u)",
+			return fail(why, n, "duplicate key '%s' in [%s] (first set on line %u)",
 					key, section, ctx->line_of[i]);
 		ctx->line_of[i] = line;
 		reason[0] = '\0';
 		r = o->set(ctx->cfg, value, reason, sizeof(reason));
 		if (r < 0)
-			return why_fail(why, n, "invalid [%s] %s '%s': %s", section, key, value,
+			return fail(why, n, "invalid [%s] %s '%s': %s", section, key, value,
 					reason);
 		return 0;
 	}
 	list_keys(section, keys, sizeof(keys));
-	return why_fail(why, n, "unknown key '%s' in [%s] (keys: %s)", key, section, keys);
+	return fail(why, n, "unknown key '%s' in [%s] (keys: %s)", key, section, keys);
 }
 
 /* ---- the command line ---- */
@@ -758,17 +758,6 @@ static void cli_defaults(struct cli_config *cfg)
 	cfg->fsync_interval_ns = CLI_DEFAULT_FSYNC_NS;
 	cfg->status_interval_ns = CLI_DEFAULT_STATUS_NS;
 	cfg->cpu = -1;
-}
-
-static int fail(char *err, size_t n, const char *fmt, ...) __attribute__((format(printf, 3, 4)));
-static int fail(char *err, size_t n, const char *fmt, ...)
-{
-	va_list ap;
-
-	va_start(ap, fmt);
-	vsnprintf(err, n, fmt, ap);
-	va_end(ap);
-	return -EINVAL;
 }
 
 /* The getopt table: every named option of cli_opts, then the plain flags. */

@@ -184,28 +184,39 @@ static int chip_error(const char *chip, uint8_t addr, const char *bus, const cha
 	return EXIT_SETUP;
 }
 
+/* The measurement and its report for a chip that is up; EXIT_OK or EXIT_SETUP. */
+static int measure(const struct cli_config *c, const struct xport *xp,
+		   const struct selftest_spec *spec, unsigned int *failed)
+{
+	struct selftest_result res;
+	int err = selftest_run(xp, spec, SELFTEST_SAMPLES, &res);
+
+	if (err < 0)
+		return chip_error(spec->chip, spec->addr, c->bus_path, "self-test", err, NULL);
+	*failed += selftest_print(stdout, spec, &res);
+	return EXIT_OK;
+}
+
 static int test_gyro(const struct cli_config *c, const struct xport *xp, unsigned int *failed)
 {
 	struct fxas_config gc = { .addr = c->gyro_addr, .range_dps = SELFTEST_GYRO_RANGE_DPS,
 				  .odr_hz = c->rate_hz };
 	struct fxas_state st;
 	struct selftest_spec spec;
-	struct selftest_result res;
-	int err;
+	const char *step = "probe";
+	int err, code;
 
-	if ((err = fxas_probe(&st, xp, &gc)) < 0)
-		return chip_error("FXAS21002C", gc.addr, c->bus_path, "probe", err, &st.fault);
-	if ((err = fxas_reset(&st)) < 0)
-		return chip_error("FXAS21002C", gc.addr, c->bus_path, "soft reset", err, &st.fault);
-	if ((err = fxas_configure(&st)) < 0)
-		return chip_error("FXAS21002C", gc.addr, c->bus_path, "configuration", err, &st.fault);
-	selftest_fxas_spec(gc.addr, gc.odr_hz, &spec);
-	err = selftest_run(xp, &spec, SELFTEST_SAMPLES, &res);
-	(void)fxas_standby(&st);
+	err = fxas_probe(&st, xp, &gc);
+	if (!err && (step = "soft reset"))
+		err = fxas_reset(&st);
+	if (!err && (step = "configuration"))
+		err = fxas_configure(&st);
 	if (err < 0)
-		return chip_error("FXAS21002C", gc.addr, c->bus_path, "self-test", err, NULL);
-	*failed += selftest_print(stdout, &spec, &res);
-	return EXIT_OK;
+		return chip_error("FXAS21002C", gc.addr, c->bus_path, step, err, &st.fault);
+	selftest_fxas_spec(gc.addr, gc.odr_hz, &spec);
+	code = measure(c, xp, &spec, failed);
+	(void)fxas_standby(&st);
+	return code;
 }
 
 static int test_accel(const struct cli_config *c, const struct xport *xp, unsigned int *failed)
@@ -214,22 +225,20 @@ static int test_accel(const struct cli_config *c, const struct xport *xp, unsign
 				 .odr_hz = c->rate_hz };
 	struct mma_state st;
 	struct selftest_spec spec;
-	struct selftest_result res;
-	int err;
+	const char *step = "probe";
+	int err, code;
 
-	if ((err = mma_probe(&st, xp, &mc)) < 0)
-		return chip_error("MMA8451Q", mc.addr, c->bus_path, "probe", err, &st.fault);
-	if ((err = mma_reset(&st)) < 0)
-		return chip_error("MMA8451Q", mc.addr, c->bus_path, "soft reset", err, &st.fault);
-	if ((err = mma_configure(&st)) < 0)
-		return chip_error("MMA8451Q", mc.addr, c->bus_path, "configuration", err, &st.fault);
-	selftest_mma_spec(mc.addr, mc.odr_hz, &spec);
-	err = selftest_run(xp, &spec, SELFTEST_SAMPLES, &res);
-	(void)mma_standby(&st);
+	err = mma_probe(&st, xp, &mc);
+	if (!err && (step = "soft reset"))
+		err = mma_reset(&st);
+	if (!err && (step = "configuration"))
+		err = mma_configure(&st);
 	if (err < 0)
-		return chip_error("MMA8451Q", mc.addr, c->bus_path, "self-test", err, NULL);
-	*failed += selftest_print(stdout, &spec, &res);
-	return EXIT_OK;
+		return chip_error("MMA8451Q", mc.addr, c->bus_path, step, err, &st.fault);
+	selftest_mma_spec(mc.addr, mc.odr_hz, &spec);
+	code = measure(c, xp, &spec, failed);
+	(void)mma_standby(&st);
+	return code;
 }
 
 int selftest_main(const struct cli_config *c)

@@ -99,6 +99,19 @@ static void expect_left_clean(const struct st_fake *f)
 	assert_int_equal(c->regs[f->spec->active_reg] & f->spec->active_set, 0);
 }
 
+/* selftest_print into out; returns its count of failed axes. */
+static unsigned int print_to(char *out, size_t n, const struct selftest_spec *s,
+			     const struct selftest_result *r)
+{
+	FILE *m = fmemopen(out, n, "w");
+	unsigned int failed;
+
+	assert_non_null(m);
+	failed = selftest_print(m, s, r);
+	fclose(m);
+	return failed;
+}
+
 static void test_fxas_pass(void **state)
 {
 	struct selftest_spec s;
@@ -131,15 +144,12 @@ static void test_fxas_stuck_fails(void **state)
 	struct st_fake f;
 	struct xport xp;
 	char out[1024];
-	FILE *m;
 
 	(void)state;
 	selftest_fxas_spec(0x21, 200.0, &s);
 	xp = setup(&f, &s, 0); /* outputs do not move */
 	assert_int_equal(selftest_run(&xp, &s, 16, &r), 0);
-	m = fmemopen(out, sizeof(out), "w");
-	assert_int_equal(selftest_print(m, &s, &r), 3);
-	fclose(m);
+	assert_int_equal(print_to(out, sizeof(out), &s, &r), 3);
 	assert_string_equal(out, "FXAS21002C X: deflection +0.0 dps (pass 50..80) FAILED\n"
 				 "FXAS21002C Y: deflection +0.0 dps (pass 50..80) FAILED\n"
 				 "FXAS21002C Z: deflection +0.0 dps (pass 50..80) FAILED\n");
@@ -153,16 +163,13 @@ static void test_fxas_printed_line(void **state)
 	struct st_fake f;
 	struct xport xp;
 	char out[1024];
-	FILE *m;
 
 	(void)state;
 	selftest_fxas_spec(0x20, 800.0, &s);
 	xp = setup(&f, &s, 8179); /* 63.9 dps */
 	f.defl[2] = 12000;        /* 93.75 dps: too much */
 	assert_int_equal(selftest_run(&xp, &s, 8, &r), 0);
-	m = fmemopen(out, sizeof(out), "w");
-	assert_int_equal(selftest_print(m, &s, &r), 1);
-	fclose(m);
+	assert_int_equal(print_to(out, sizeof(out), &s, &r), 1);
 	assert_string_equal(out, "FXAS21002C X: deflection +63.9 dps (pass 50..80)\n"
 				 "FXAS21002C Y: deflection +63.9 dps (pass 50..80)\n"
 				 "FXAS21002C Z: deflection +93.8 dps (pass 50..80) FAILED\n");

@@ -30,6 +30,19 @@ static void base_config(struct cli_config *c)
 	assert_int_equal(cli_parse(3, argv, c, err, sizeof(err)), 0);
 }
 
+/* The lowest CPU this process may run on. */
+static int first_cpu(void)
+{
+	cpu_set_t set;
+
+	assert_int_equal(sched_getaffinity(0, sizeof(set), &set), 0);
+	for (int i = 0; i < CPU_SETSIZE; i++)
+		if (CPU_ISSET(i, &set))
+			return i;
+	fail_msg("no CPU in the affinity mask");
+	return -1;
+}
+
 static void test_check_user(void **state)
 {
 	struct cli_config c;
@@ -58,17 +71,11 @@ static void test_check_user(void **state)
 static void test_check_cpu_priority(void **state)
 {
 	struct cli_config c;
-	cpu_set_t set;
 	char err[512];
-	int first = -1;
 
 	(void)state;
 	base_config(&c);
-	assert_int_equal(sched_getaffinity(0, sizeof(set), &set), 0);
-	for (int i = 0; i < CPU_SETSIZE && first < 0; i++)
-		if (CPU_ISSET(i, &set))
-			first = i;
-	c.cpu = first;
+	c.cpu = first_cpu();
 	assert_int_equal(sysops_check(&c, err, sizeof(err)), 0);
 	c.cpu = CPU_SETSIZE - 1;
 	assert_int_equal(sysops_check(&c, err, sizeof(err)), -EINVAL);
@@ -110,16 +117,13 @@ static void test_apply_sched(void **state)
 	struct cli_config c;
 	cpu_set_t saved, now;
 	char err[512];
-	int first = -1, r;
+	int first = first_cpu(), r;
 
 	(void)state;
 	base_config(&c);
 	assert_int_equal(sysops_apply_sched(&c, err, sizeof(err)), 0); /* nothing asked */
 
 	assert_int_equal(sched_getaffinity(0, sizeof(saved), &saved), 0);
-	for (int i = 0; i < CPU_SETSIZE && first < 0; i++)
-		if (CPU_ISSET(i, &saved))
-			first = i;
 	c.cpu = first;
 	assert_int_equal(sysops_apply_sched(&c, err, sizeof(err)), 0);
 	assert_int_equal(sched_getaffinity(0, sizeof(now), &now), 0);
