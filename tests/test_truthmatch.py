@@ -241,3 +241,20 @@ def test_match_recording_reads_a_file_and_its_truth(tmp_path: Path) -> None:
     rec2.write_bytes(w2.bytes())
     with pytest.raises(ValueError, match="no START event"):
         tm.match_recording(rec2, truth, bound_ns=BOUND)
+
+
+def test_many_short_segments() -> None:
+    """One sample lost every 7 (exact gaps) for a while, then a long clean stretch: short and
+    long segments are matched alike."""
+    c, rng = chip(n=6000), np.random.default_rng(6)
+    k0 = first_after_start(c)
+    lossy = np.arange(0, 2100)
+    keep = np.r_[lossy[lossy % 7 != 6], 2100:5000]
+    t = c.instants_ns[k0 + keep] + timer_like_errors(keep.size, rng)
+    lost_seq = np.arange(6, 2100, 7)
+    gaps = tm.Gaps(lost_seq, np.ones(lost_seq.size, np.int64), np.full(lost_seq.size, 3),
+                   np.zeros(lost_seq.size, bool), np.zeros(lost_seq.size, np.int64))
+    m = match(keep, t, gaps, c)
+    assert m.segments == lost_seq.size + 1 and m.lost == 300
+    assert np.array_equal(m.true_index, k0 + keep)
+    assert m.identity_exact and m.identity_ok and m.mismatched == 0

@@ -63,6 +63,8 @@ ODR_TOLERANCE = 0.01
 #: whole period, while correct errors spread over at most about half a period (timer mode: the
 #: poll period, half a sample period, plus the transfer).
 MISMATCH_PERIODS = 0.75
+#: Segments up to this many samples get their medians from one sort of all of them together.
+_SHORT_SEGMENT = 256
 #: Offsets tried on each side of a segment's starting guess.
 SEARCH = 3
 #: GAP reasons by code (format.md §3.2, 1.1 adds 7).
@@ -306,11 +308,23 @@ def _error_stats(err_ns: np.ndarray, bound_ns: float) -> ErrorStats:
 
 def _segment_median(v: np.ndarray, seg_of: np.ndarray, starts: np.ndarray,
                     stops: np.ndarray) -> np.ndarray:
-    """Median of ``v`` over each segment (``seg_of``: segment number per element, ascending)."""
-    sv = v[np.lexsort((v, seg_of))]
-    lo = starts + (stops - starts - 1) // 2
-    hi = starts + (stops - starts) // 2
-    return 0.5 * (sv[lo] + sv[hi])
+    """Median of ``v`` over each segment (``seg_of``: segment number per element, ascending).
+
+    Long segments one by one (a selection, linear time); the short ones, however many, in one
+    sort of their elements by (segment, value).
+    """
+    out = np.empty(starts.size)
+    size = stops - starts
+    long = np.flatnonzero(size > _SHORT_SEGMENT)
+    for k in long.tolist():
+        out[k] = np.median(v[starts[k]:stops[k]])
+    short = np.flatnonzero(size <= _SHORT_SEGMENT)
+    if short.size:
+        sel = size[seg_of] <= _SHORT_SEGMENT
+        sv = v[sel][np.lexsort((v[sel], seg_of[sel]))]
+        first = np.concatenate(([0], np.cumsum(size[short])[:-1]))
+        out[short] = 0.5 * (sv[first + (size[short] - 1) // 2] + sv[first + size[short] // 2])
+    return out
 
 
 def _segment_offsets(seq: np.ndarray, t_ns: np.ndarray, instants: np.ndarray, starts: np.ndarray,
@@ -411,7 +425,8 @@ def match_sensor(name: str, seq: np.ndarray, t_ns: np.ndarray, gaps: Gaps, truth
     seg_of = np.repeat(np.arange(starts.size), stops - starts)
     med = _segment_median(np.where(inside, err, 0).astype(np.float64), seg_of, starts, stops)
     mism = int(np.count_nonzero(~inside | (np.abs(err - med[seg_of]) > shift_ns)))
-    dups = int(n - np.unique(idx).size)
+    si = np.sort(idx)
+    dups = int(np.count_nonzero(si[1:] == si[:-1]))
 
     # Holes: the leading one, one per seq jump between consecutive samples, the trailing one.
     jump = np.flatnonzero(np.diff(s) > 1)
