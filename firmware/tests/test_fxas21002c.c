@@ -264,6 +264,130 @@ static void test_read_temp(void **state)
 	assert_int_equal(t, 23);
 }
 
+/* FIFO on: stop mode with the watermark in F_SETUP (1..31), WRAPTOONE, the FIFO interrupt on
+ * INT1 active-high; the Standby -> Active wait as without the FIFO, but no frame read and
+ * discarded (it would take a sample out of the FIFO unaccounted). */
+static void test_configure_fifo(void **state)
+{
+	struct fx *f = *state;
+	static const uint8_t wms[] = { 1, 16, 31 };
+	struct fxas_config c = cfg(250, 400);
+	int reads_frames, reads_fifo;
+	uint64_t d0;
+
+	assert_int_equal(fxas_probe(&f->st, &f->xp, &c), 0);
+	reads_frames = f->bus.reads;
+	assert_int_equal(fxas_configure(&f->st), 0);
+	reads_frames = f->bus.reads - reads_frames;
+	for (size_t i = 0; i < sizeof(wms); i++) {
+		c.acq = (struct sensor_acq){ .fifo_watermark = wms[i], .int_fifo = true, .int_pin = 1,
+					     .int_active_high = true };
+		f->bus.n_log = 0;
+		assert_int_equal(fxas_probe(&f->st, &f->xp, &c), 0);
+		d0 = f->bus.delay_us;
+		reads_fifo = f->bus.reads;
+		assert_int_equal(fxas_configure(&f->st), 0);
+		reads_fifo = f->bus.reads - reads_fifo;
+		assert_int_equal(reads_fifo, reads_frames - 1);
+		assert_int_equal(f->bus.n_log, 6);
+		assert_int_equal(f->bus.log[2][1], FXAS_REG_CTRL_REG3);
+		assert_int_equal(f->bus.log[2][2], FXAS_CTRL_REG3_WRAPTOONE_MASK);
+		assert_int_equal(f->bus.log[3][1], FXAS_REG_F_SETUP);
+		assert_int_equal(f->bus.log[3][2], 0x80 | wms[i]);
+		assert_int_equal(f->bus.log[4][1], FXAS_REG_CTRL_REG2);
+		assert_int_equal(f->bus.log[4][2], FXAS_CTRL_REG2_INT_EN_FIFO_MASK |
+						   FXAS_CTRL_REG2_INT_CFG_FIFO_MASK |
+						   FXAS_CTRL_REG2_IPOL_MASK);
+		assert_int_equal(f->st.ctrl1, (1 << 2) | FXAS_CTRL_REG1_ACTIVE_MASK);
+		assert_true(f->bus.delay_us - d0 >= 62000 + 2500);
+	}
+}
+
+/* One burst: F_STATUS (F_OVF, F_WMKF, F_CNT) then want samples, s16 big-endian; only the
+ * min(F_CNT, want) valid ones are decoded. */
+static void test_read_fifo(void **state)
+{
+	struct fx *f = *state;
+	struct fxas_config c = cfg(250, 200);
+	const uint8_t s0[6] = { 0x7F, 0xFF, 0x80, 0x00, 0x00, 0x01 };
+	const uint8_t s2[6] = { 0xFF, 0xFE, 0x12, 0x34, 0x00, 0x00 };
+	const uint8_t s31[6] = { 0xAB, 0xCD, 0x01, 0x00, 0xFF, 0x00 };
+	struct fifo_burst b;
+	int reads;
+
+	c.acq.fifo_watermark = 16;
+	assert_int_equal(fxas_probe(&f->st, &f->xp, &c), 0);
+	memcpy(f->chip->regs + 1, s0, 6);
+	memcpy(f->chip->regs + 1 + 12, s2, 6);
+	memcpy(f->chip->regs + 1 + 6 * 31, s31, 6);
+	memset(f->chip->regs + 1 + 18, 0x11, 6);
+
+	f->chip->regs[0] = SENSOR_F_STATUS_OVF_MASK | 3;
+	memset(&b, 0x5A, sizeof(b));
+	reads = f->bus.reads;
+	assert_int_equal(fxas_read_fifo(&f->st, 5, &b), 0);
+	assert_int_equal(f->bus.reads - reads, 1);
+	assert_int_equal(b.f_status, 0x83);
+	assert_int_equal(b.count, 3);
+	assert_true(b.overflow);
+	assert_int_equal(b.n, 3);
+	assert_int_equal(b.raw[0][0], 32767);
+	assert_int_equal(b.raw[0][1], -32768);
+	assert_int_equal(b.raw[0][2], 1);
+	assert_int_equal(b.raw[2][0], -2);
+	assert_int_equal(b.raw[2][1], 0x1234);
+	assert_int_equal(b.raw[3][0], 0x5A5A); /* past F_CNT: not decoded */
+
+	f->chip->regs[0] = SENSOR_F_STATUS_WMKF_MASK | 32;
+	assert_int_equal(fxas_sensor_ops.read_fifo(&f->st, SENSOR_FIFO_DEPTH, &b), 0);
+	assert_false(b.overflow);
+	assert_int_equal(b.count, 32);
+	assert_int_equal(b.n, 32);
+	assert_int_equal((uint16_t)b.raw[31][0], 0xABCD);
+	assert_int_equal(b.raw[31][1], 256);
+	assert_int_equal(b.raw[31][2], -256);
+
+	f->chip->regs[0] = 9; /* fewer asked for than stored */
+	assert_int_equal(fxas_read_fifo(&f->st, 2, &b), 0);
+	assert_int_equal(b.count, 9);
+	assert_int_equal(b.n, 2);
+
+	f->bus.fail_next = 1;
+	f->bus.fail_err = -EREMOTEIO;
+	assert_int_equal(fxas_read_fifo(&f->st, 4, &b), -EREMOTEIO);
+	reads = f->bus.reads;
+	assert_int_equal(fxas_read_fifo(&f->st, 0, &b), -EINVAL);
+	assert_int_equal(fxas_read_fifo(&f->st, 33, &b), -EINVAL);
+	assert_int_equal(f->bus.reads, reads);
+}
+
+/* check: CTRL_REG1's DR and ACTIVE as configured, or -ESTALE (reset, power cycle); READY and
+ * the other bits are not compared; transport errors pass through. */
+static void test_check(void **state)
+{
+	struct fx *f = *state;
+	struct fxas_config c = cfg(250, 200);
+	const uint8_t ctrl1 = (2 << 2) | FXAS_CTRL_REG1_ACTIVE_MASK;
+
+	assert_int_equal(fxas_probe(&f->st, &f->xp, &c), 0);
+	assert_int_equal(fxas_configure(&f->st), 0);
+	assert_int_equal(f->chip->regs[FXAS_REG_CTRL_REG1], ctrl1);
+	assert_int_equal(fxas_check(&f->st), 0);
+	f->chip->regs[FXAS_REG_CTRL_REG1] = ctrl1 | FXAS_CTRL_REG1_READY_MASK;
+	assert_int_equal(fxas_sensor_ops.check(&f->st), 0);
+	f->chip->regs[FXAS_REG_CTRL_REG1] = (0 << 2) | FXAS_CTRL_REG1_ACTIVE_MASK; /* 800 Hz */
+	assert_int_equal(fxas_check(&f->st), -ESTALE);
+	f->chip->regs[FXAS_REG_CTRL_REG1] = ctrl1 & ~FXAS_CTRL_REG1_ACTIVE_MASK; /* Standby */
+	assert_int_equal(fxas_check(&f->st), -ESTALE);
+	f->chip->regs[FXAS_REG_CTRL_REG1] = 0x00; /* after a reset */
+	assert_int_equal(fxas_check(&f->st), -ESTALE);
+	f->chip->regs[FXAS_REG_CTRL_REG1] = ctrl1;
+	f->bus.fail_next = 1;
+	f->bus.fail_err = -EIO;
+	assert_int_equal(fxas_check(&f->st), -EIO);
+	assert_int_equal(fxas_check(&f->st), 0);
+}
+
 int main(void)
 {
 	const struct CMUnitTest tests[] = {
@@ -281,6 +405,9 @@ int main(void)
 		cmocka_unit_test(test_decode),
 		cmocka_unit_test_setup(test_read_frame_status_bits, setup),
 		cmocka_unit_test_setup(test_read_temp, setup),
+		cmocka_unit_test_setup(test_configure_fifo, setup),
+		cmocka_unit_test_setup(test_read_fifo, setup),
+		cmocka_unit_test_setup(test_check, setup),
 	};
 	return cmocka_run_group_tests(tests, NULL, NULL);
 }

@@ -190,6 +190,124 @@ static void test_read_frame(void **state)
 	assert_int_equal(mma_read_frame(&f->st, &fr), -EIO);
 }
 
+/* FIFO on: stop mode with the watermark in F_SETUP (1..31); the FIFO interrupt enabled in
+ * CTRL_REG4, routed to INT2 (CTRL_REG5 = 0), active-high in CTRL_REG3; the turn-on wait as
+ * without the FIFO, but no frame read and discarded. */
+static void test_configure_fifo(void **state)
+{
+	struct fx *f = *state;
+	static const uint8_t wms[] = { 1, 16, 31 };
+	struct mma_config c = cfg(8, 100);
+	int reads_frames, reads_fifo;
+	uint64_t d0;
+
+	assert_int_equal(mma_probe(&f->st, &f->xp, &c), 0);
+	assert_int_equal(mma_configure(&f->st), 0);
+	for (size_t i = 0; i < sizeof(wms); i++) {
+		/* the same interrupt writes without the FIFO, to compare the reads */
+		c.acq = (struct sensor_acq){ .int_fifo = true, .int_pin = 2, .int_active_high = true };
+		assert_int_equal(mma_probe(&f->st, &f->xp, &c), 0);
+		reads_frames = f->bus.reads;
+		assert_int_equal(mma_configure(&f->st), 0);
+		reads_frames = f->bus.reads - reads_frames;
+		c.acq.fifo_watermark = wms[i];
+		f->bus.n_log = 0;
+		assert_int_equal(mma_probe(&f->st, &f->xp, &c), 0);
+		d0 = f->bus.delay_us;
+		reads_fifo = f->bus.reads;
+		assert_int_equal(mma_configure(&f->st), 0);
+		reads_fifo = f->bus.reads - reads_fifo;
+		assert_int_equal(reads_fifo, reads_frames - 1);
+		assert_int_equal(f->bus.n_log, 8);
+		assert_int_equal(f->bus.log[3][1], MMA_REG_F_SETUP);
+		assert_int_equal(f->bus.log[3][2], 0x80 | wms[i]);
+		assert_int_equal(f->bus.log[4][1], MMA_REG_CTRL_REG3);
+		assert_int_equal(f->bus.log[4][2], MMA_CTRL_REG3_IPOL_MASK);
+		assert_int_equal(f->bus.log[5][1], MMA_REG_CTRL_REG4);
+		assert_int_equal(f->bus.log[5][2], MMA_INT_FIFO_MASK);
+		assert_int_equal(f->bus.log[6][1], MMA_REG_CTRL_REG5);
+		assert_int_equal(f->bus.log[6][2], 0x00);
+		assert_int_equal(f->bus.log[7][1], MMA_REG_CTRL_REG1);
+		assert_int_equal(f->st.ctrl1, (3 << 3) | MMA_CTRL_REG1_ACTIVE_MASK); /* no LNOISE at 8 g */
+		assert_int_equal(f->bus.log[7][2], f->st.ctrl1);
+		assert_true(f->bus.delay_us - d0 >= 20000);
+	}
+}
+
+/* One burst: F_STATUS then want samples, 14-bit left-justified (the low two bits ignored); only
+ * the min(F_CNT, want) valid ones are decoded. */
+static void test_read_fifo(void **state)
+{
+	struct fx *f = *state;
+	struct mma_config c = cfg(2, 200);
+	const uint8_t s0[6] = { 0x80, 0x00, 0x7F, 0xFC, 0xFF, 0xFF }; /* Z: -1, low bits set */
+	const uint8_t s1[6] = { 0x7F, 0xFF, 0x40, 0x03, 0x00, 0x04 };
+	struct fifo_burst b;
+	int reads;
+
+	c.acq.fifo_watermark = 16;
+	assert_int_equal(mma_probe(&f->st, &f->xp, &c), 0);
+	memcpy(f->chip->regs + 1, s0, 6);
+	memcpy(f->chip->regs + 7, s1, 6);
+
+	f->chip->regs[0] = SENSOR_F_STATUS_WMKF_MASK | 2;
+	memset(&b, 0x5A, sizeof(b));
+	reads = f->bus.reads;
+	assert_int_equal(mma_read_fifo(&f->st, 4, &b), 0);
+	assert_int_equal(f->bus.reads - reads, 1);
+	assert_int_equal(b.count, 2);
+	assert_false(b.overflow);
+	assert_int_equal(b.n, 2);
+	assert_int_equal(b.raw[0][0], -8192);
+	assert_int_equal(b.raw[0][1], 8191);
+	assert_int_equal(b.raw[0][2], -1);
+	assert_int_equal(b.raw[1][0], 8191);  /* 0x7FFF: the low bits are not data */
+	assert_int_equal(b.raw[1][1], 4096);  /* +1 g at 2 g */
+	assert_int_equal(b.raw[1][2], 1);
+	assert_int_equal(b.raw[2][0], 0x5A5A); /* past F_CNT: not decoded */
+
+	f->chip->regs[0] = SENSOR_F_STATUS_OVF_MASK | SENSOR_F_STATUS_WMKF_MASK | 32;
+	assert_int_equal(mma_sensor_ops.read_fifo(&f->st, 1, &b), 0);
+	assert_true(b.overflow);
+	assert_int_equal(b.count, 32);
+	assert_int_equal(b.n, 1);
+	assert_int_equal(b.raw[0][0], -8192);
+
+	f->bus.fail_next = 1;
+	f->bus.fail_err = -ENXIO;
+	assert_int_equal(mma_read_fifo(&f->st, 4, &b), -ENXIO);
+	reads = f->bus.reads;
+	assert_int_equal(mma_read_fifo(&f->st, 0, &b), -EINVAL);
+	assert_int_equal(mma_read_fifo(&f->st, 33, &b), -EINVAL);
+	assert_int_equal(f->bus.reads, reads);
+}
+
+/* check: CTRL_REG1 must read back exactly as configured, else -ESTALE; transport errors pass
+ * through. */
+static void test_check(void **state)
+{
+	struct fx *f = *state;
+	struct mma_config c = cfg(2, 200);
+	uint8_t ctrl1;
+
+	assert_int_equal(mma_probe(&f->st, &f->xp, &c), 0);
+	assert_int_equal(mma_configure(&f->st), 0);
+	ctrl1 = f->chip->regs[MMA_REG_CTRL_REG1];
+	assert_int_equal(ctrl1, (2 << 3) | MMA_CTRL_REG1_LNOISE_MASK | MMA_CTRL_REG1_ACTIVE_MASK);
+	assert_int_equal(mma_check(&f->st), 0);
+	f->chip->regs[MMA_REG_CTRL_REG1] = ctrl1 | MMA_CTRL_REG1_F_READ_MASK; /* 8-bit bursts */
+	assert_int_equal(mma_sensor_ops.check(&f->st), -ESTALE);
+	f->chip->regs[MMA_REG_CTRL_REG1] = ctrl1 & ~MMA_CTRL_REG1_LNOISE_MASK;
+	assert_int_equal(mma_check(&f->st), -ESTALE);
+	f->chip->regs[MMA_REG_CTRL_REG1] = 0x00; /* after a reset: Standby, 800 Hz */
+	assert_int_equal(mma_check(&f->st), -ESTALE);
+	f->chip->regs[MMA_REG_CTRL_REG1] = ctrl1;
+	f->bus.fail_next = 1;
+	f->bus.fail_err = -EREMOTEIO;
+	assert_int_equal(mma_check(&f->st), -EREMOTEIO);
+	assert_int_equal(mma_check(&f->st), 0);
+}
+
 int main(void)
 {
 	const struct CMUnitTest tests[] = {
@@ -201,6 +319,9 @@ int main(void)
 		cmocka_unit_test_setup(test_configure_readback_mismatch, setup),
 		cmocka_unit_test(test_decode_14bit_sign_extension),
 		cmocka_unit_test_setup(test_read_frame, setup),
+		cmocka_unit_test_setup(test_configure_fifo, setup),
+		cmocka_unit_test_setup(test_read_fifo, setup),
+		cmocka_unit_test_setup(test_check, setup),
 	};
 	return cmocka_run_group_tests(tests, NULL, NULL);
 }
