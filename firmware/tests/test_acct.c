@@ -11,7 +11,6 @@
 #include <errno.h>
 #include <fcntl.h>
 #include <limits.h>
-#include <pthread.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -307,38 +306,29 @@ static void test_start_resets(void **state)
 	rd_free(&f);
 }
 
-/* Reads a pipe to its end into a buffer: the storage that moves again. */
-struct drain_ctx {
-	int fd;
-	uint8_t *buf;
-	size_t len, cap;
-};
-
-static void *drain_pipe(void *arg)
+/* Everything left in a pipe whose write end is closed, in a malloc'd buffer. */
+static uint8_t *read_to_end(int fd, size_t *len)
 {
-	struct drain_ctx *c = arg;
-	ssize_t n;
+	size_t cap = 1 << 20;
+	uint8_t *buf = malloc(cap);
+	ssize_t n = 1;
 
-	for (;;) {
-		if (c->len == c->cap) {
-			c->cap = c->cap ? 2 * c->cap : 1 << 16;
-			c->buf = realloc(c->buf, c->cap);
-			if (!c->buf)
-				break;
-		}
-		n = read(c->fd, c->buf + c->len, c->cap - c->len);
-		if (n <= 0)
-			break;
-		c->len += (size_t)n;
+	*len = 0;
+	while (buf && n > 0 && *len < cap) {
+		n = read(fd, buf + *len, cap - *len);
+		if (n > 0)
+			*len += (size_t)n;
 	}
-	return NULL;
+	return buf;
 }
 
 /* Storage that does not keep up: a writer-thread recording on a 4 KiB pipe nobody reads, with a
  * queue that takes one flush at a time (as test_recorder.c test_queue_full). The writer takes
  * block 1 (samples 0..4095) and blocks in write(); block 2 fills and stays pending; from sample
  * 8192 on the recorder refuses SAMPLEs with -ENOBUFS. The accounting must take every refused
- * sample (and every refused GAP) into a WRITER_BACKLOG gap and keep the identity exact. */
+ * sample (and every refused GAP) into a WRITER_BACKLOG gap and keep the identity exact. The
+ * storage moves again when the pipe grows to 1 MiB (which wakes the blocked writer), room for
+ * the whole recording; it is read once the recorder has closed it. */
 static void test_writer_backlog(void **state)
 {
 	struct tmp *t = *state;
@@ -346,11 +336,11 @@ static void test_writer_backlog(void **state)
 	struct rec_header h = header(t);
 	const int16_t raw[3] = { 4, 5, 6 };
 	static const uint8_t *gap[2048];
-	struct drain_ctx c = { 0 };
 	struct rd_file f;
 	struct acct a;
-	pthread_t th;
 	struct rec *r;
+	uint8_t *data;
+	size_t len;
 	int pfd[2], err, ng, n_calls;
 	uint32_t seq_refused, acc_first = 0, acc_count;
 	bool found = false;
@@ -398,8 +388,7 @@ static void test_writer_backlog(void **state)
 	assert_int_equal(rec_error(r), 0);
 
 	/* The storage moves again: the next sample writes the backlog as one GAP first. */
-	c.fd = pfd[0];
-	assert_int_equal(pthread_create(&th, NULL, drain_pipe, &c), 0);
+	assert_true(fcntl(pfd[1], F_SETPIPE_SZ, 1 << 20) >= 1 << 20);
 	assert_int_equal(rec_flush(r), 0);
 	assert_int_equal(acct_sample(r, &a, raw, tt += 5 * MS, 0), 0);
 	assert_int_equal(a.backlog, 0);
@@ -410,10 +399,11 @@ static void test_writer_backlog(void **state)
 
 		assert_int_equal(rec_close(r, &end, REC_STOP_DURATION, tt + MS), 0);
 	}
-	assert_int_equal(pthread_join(th, NULL), 0);
+	data = read_to_end(pfd[0], &len);
 	close(pfd[0]);
-	assert_non_null(c.buf);
-	assert_int_equal(rd_parse_data(&f, c.buf, c.len), 0);
+	assert_non_null(data);
+	assert_true(len < 1 << 20);
+	assert_int_equal(rd_parse_data(&f, data, len), 0);
 	assert_string_equal(f.error, "");
 	assert_int_equal(f.tail, 0);
 

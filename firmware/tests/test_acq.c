@@ -283,6 +283,19 @@ static int collect(const struct rd_file *f, uint16_t type, int sensor, const uin
 	return n;
 }
 
+/* A run's totals for one sensor: everything the fake produced was recorded, nothing lost, no
+ * re-initialisation; the transfer errors and retries it was scripted to have. */
+static void assert_totals(const struct acq_sensor *s, const struct fake *k, int64_t produced,
+			  uint32_t read_errors, uint32_t retries)
+{
+	assert_int_equal(s->a.cnt.recorded, produced);
+	assert_int_equal(s->a.cnt.lost, 0);
+	assert_int_equal(s->a.next_seq, produced);
+	assert_int_equal(s->a.cnt.read_errors, read_errors);
+	assert_int_equal(s->a.cnt.retries, retries);
+	assert_int_equal(k->bring_ups, 0);
+}
+
 /* Per sensor: the identity on the file (every seq in [0, produced) a SAMPLE or inside one GAP),
  * strictly increasing SAMPLE stamps, and the file's counts are the accounting's. Returns the
  * number of SAMPLE records. */
@@ -562,17 +575,10 @@ static void test_timer_run(void **state)
 	assert_int_equal(out.stop_reason, REC_STOP_DURATION);
 	assert_int_equal(out.chip_err, 0);
 	assert_true(out.t_stop_ns - out.t_start_ns >= 150 * MS);
-	for (int i = 0; i < 2; i++) {
-		/* The prime read (call 0) has no data; every data frame after it is a sample. */
-		assert_true(k[i].calls > 10);
-		assert_int_equal(s[i].a.cnt.recorded, k[i].data_frames);
-		assert_int_equal(s[i].a.cnt.lost, 0);
-		assert_int_equal(s[i].a.next_seq, k[i].data_frames);
-		assert_int_equal(k[i].bring_ups, 0);
-	}
-	assert_int_equal(s[0].a.cnt.read_errors, 1);
-	assert_int_equal(s[0].a.cnt.retries, 1);
-	assert_int_equal(s[1].a.cnt.read_errors, 0);
+	/* The prime read (call 0) has no data; every data frame after it is a sample. */
+	assert_true(k[0].calls > 10 && k[1].calls > 10);
+	assert_totals(&s[0], &k[0], k[0].data_frames, 1, 1);
+	assert_totals(&s[1], &k[1], k[1].data_frames, 0, 0);
 	close_and_parse(r, s, 2, out.stop_reason, t->path, &f);
 
 	for (int i = 0; i < 2; i++) {
@@ -746,14 +752,8 @@ static void test_fifo_run(void **state)
 		assert_true(k[i].produced >= 30);    /* 400 ms at 100 Hz */
 		/* Nothing estimated: every sample produced up to the last read was read and recorded. */
 		assert_int_equal(k[i].delivered, k[i].produced_at_last_read);
-		assert_int_equal(s[i].a.next_seq, k[i].produced_at_last_read);
-		assert_int_equal(s[i].a.cnt.recorded, k[i].delivered);
-		assert_int_equal(s[i].a.cnt.lost, 0);
-		assert_int_equal(k[i].bring_ups, 0);
+		assert_totals(&s[i], &k[i], k[i].produced_at_last_read, i, i);
 	}
-	assert_int_equal(s[0].a.cnt.read_errors, 0);
-	assert_int_equal(s[1].a.cnt.read_errors, 1);
-	assert_int_equal(s[1].a.cnt.retries, 1);
 	close_and_parse(r, s, 2, out.stop_reason, t->path, &f);
 
 	for (int i = 0; i < 2; i++) {

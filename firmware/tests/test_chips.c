@@ -66,20 +66,24 @@ struct drv_case {
 	unsigned int range;
 	uint8_t stuck_reg;        /* a configuration register to make stick */
 	const char *stuck_name;
+	const char *name, *range_label;
+	enum sensor_kind kind;
 };
 
 static const struct drv_case fxas_case = {
 	.drv = &chip_driver_fxas21002c, .addr = FXAS_ADDR, .who_reg = FXAS_REG_WHO_AM_I,
 	.who = FXAS_WHO_AM_I_PROD, .rst_reg = FXAS_REG_CTRL_REG1, .rst_mask = FXAS_CTRL_REG1_RST_MASK,
 	.ctrl1_reg = FXAS_REG_CTRL_REG1, .range = 250, .stuck_reg = FXAS_REG_F_SETUP,
-	.stuck_name = "F_SETUP",
+	.stuck_name = "F_SETUP", .name = "FXAS21002C", .range_label = "250dps",
+	.kind = SENSOR_KIND_GYRO,
 };
 
 static const struct drv_case mma_case = {
 	.drv = &chip_driver_mma8451q, .addr = MMA_ADDR, .who_reg = MMA_REG_WHO_AM_I,
 	.who = MMA_WHO_AM_I_VALUE, .rst_reg = MMA_REG_CTRL_REG2, .rst_mask = MMA_CTRL_REG2_RST_MASK,
 	.ctrl1_reg = MMA_REG_CTRL_REG1, .range = 2, .stuck_reg = MMA_REG_CTRL_REG4,
-	.stuck_name = "CTRL_REG4",
+	.stuck_name = "CTRL_REG4", .name = "MMA8451Q", .range_label = "2g",
+	.kind = SENSOR_KIND_ACCEL,
 };
 
 static const struct drv_case *const cases[] = { &fxas_case, &mma_case };
@@ -154,13 +158,11 @@ static void assert_discard_read(const struct fx *f, bool expected)
 static void test_table(void **state)
 {
 	(void)state;
-	assert_string_equal(chip_driver_fxas21002c.name, "FXAS21002C");
-	assert_int_equal(chip_driver_fxas21002c.kind, SENSOR_KIND_GYRO);
-	assert_string_equal(chip_driver_mma8451q.name, "MMA8451Q");
-	assert_int_equal(chip_driver_mma8451q.kind, SENSOR_KIND_ACCEL);
 	for (size_t i = 0; i < 2; i++) {
 		const struct chip_driver *d = cases[i]->drv;
 
+		assert_string_equal(d->name, cases[i]->name);
+		assert_int_equal(d->kind, cases[i]->kind);
 		assert_non_null(d->probe);
 		assert_non_null(d->reset);
 		assert_non_null(d->configure);
@@ -181,32 +183,24 @@ static void test_table(void **state)
 static void test_bring_up_frames(void **state)
 {
 	static struct fx f;
-	struct sensor_info info;
-	const char *step = NULL;
 
 	(void)state;
-	fx_init(&f, &fxas_case, NULL);
-	assert_int_equal(chip_bring_up(&f.chip, &f.bus.xp, &step), 0);
-	assert_string_equal(step, "configuration");
-	assert_discard_read(&f, true);
-	chip_get_info(&f.chip, &info);
-	assert_string_equal(info.chip, "FXAS21002C");
-	assert_int_equal(info.kind, SENSOR_KIND_GYRO);
-	assert_int_equal(info.who_am_i, 0xD7);
-	assert_int_equal(info.n_config_regs, 5);
-	assert_string_equal(info.range_label, "250dps");
-	assert_null(f.chip.drv->probe_warning(chip_state(&f.chip)));
+	for (size_t i = 0; i < 2; i++) {
+		struct sensor_info info;
+		const char *step = NULL;
 
-	fx_init(&f, &mma_case, NULL);
-	assert_int_equal(chip_bring_up(&f.chip, &f.bus.xp, &step), 0);
-	assert_discard_read(&f, true);
-	chip_get_info(&f.chip, &info);
-	assert_string_equal(info.chip, "MMA8451Q");
-	assert_int_equal(info.kind, SENSOR_KIND_ACCEL);
-	assert_int_equal(info.who_am_i, 0x1A);
-	assert_int_equal(info.n_config_regs, 5);
-	assert_string_equal(info.range_label, "2g");
-	assert_null(f.chip.drv->probe_warning(chip_state(&f.chip)));
+		fx_init(&f, cases[i], NULL);
+		assert_int_equal(chip_bring_up(&f.chip, &f.bus.xp, &step), 0);
+		assert_string_equal(step, "configuration");
+		assert_discard_read(&f, true);
+		chip_get_info(&f.chip, &info);
+		assert_string_equal(info.chip, cases[i]->name);
+		assert_int_equal(info.kind, cases[i]->kind);
+		assert_int_equal(info.who_am_i, cases[i]->who);
+		assert_int_equal(info.n_config_regs, 5);
+		assert_string_equal(info.range_label, cases[i]->range_label);
+		assert_null(f.chip.drv->probe_warning(chip_state(&f.chip)));
+	}
 }
 
 static void test_engineering_sample_warning(void **state)
