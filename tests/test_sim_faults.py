@@ -22,7 +22,8 @@ from simrun import IMULOGD, IMUSIM
 RATE = 200.0
 DURATION = 6.0
 PPM = {0: 2000.0, 1: -1000.0}  # default scenario: gyro (sensor 0), accel (sensor 1)
-GAP_OVERWRITE, GAP_READ_ERROR = 1, 2
+GAP_OVERWRITE, GAP_READ_ERROR, GAP_CHIP_RESET, GAP_UNPLUG = 1, 2, 4, 7
+GAP_ESTIMATED = 0x0001
 
 
 @dataclass
@@ -51,8 +52,8 @@ def faulty(firmware: Path, tmp_path: Path):
         out = tmp_path / "rec.imlog"
         truth = tmp_path / "truth.json"
         cmd = [str(IMUSIM), *(["--virtual-time"] if virtual else []), "--scenario", str(scen),
-               "--truth", str(truth), "--", str(IMULOGD), "--rate", str(RATE), "--duration", str(DURATION),
-               "--out", str(out)]
+               "--truth", str(truth), "--", str(IMULOGD), "--mode", "timer", "--rate", str(RATE),
+               "--duration", str(DURATION), "--out", str(out)]
         proc = subprocess.run(cmd, capture_output=True, text=True, timeout=120, check=False)
         assert proc.returncode == expect_rc, proc.stderr
         faults = json.loads(truth.read_text())["faults"] if truth.exists() else []
@@ -70,6 +71,17 @@ def _events(rec, sensor: int, name: str) -> list:
     return [e for e in rec.events() if e.sensor_id == sensor and e.name == name]
 
 
+def _summary(stderr: str, chip: str) -> dict[str, int]:
+    """The final summary line of one chip, as numbers: recorded, lost, transfer errors, ..."""
+    line = next(x for x in stderr.splitlines() if f"{chip}: recorded" in x)
+    out = {}
+    for key in ("recorded", "lost", "transfer errors", "retries", "re-initialisations",
+                "reset", "unplug", "estimated"):
+        tail = line.split(f"{key} " if key != "estimated" else "; ")[1]
+        out[key] = int(tail.split()[0].rstrip(",;)"))
+    return out
+
+
 def test_nack_burst(faulty) -> None:
     f = faulty("[fault]\ntype = nack\nchip = gyro\nat = 2\nduration = 0.1\n")
     truth = _one_fault(f, "gyro", "nack")
@@ -85,8 +97,13 @@ def test_nack_burst(faulty) -> None:
     assert len(rec.gaps(1)) == 0 and not _events(rec, 1, "READ_ERROR")  # the accel is fine
     # every NACKed transfer is one failed read the daemon counted
     nacked = int(truth["detail"].split("nacked=")[1])
-    assert f"FXAS21002C: recorded {len(rec.samples(0))}, lost {int(gaps['count'][0])}, " \
-           f"read errors {nacked}, retries 0" in f.proc.stderr
+    summary = _summary(f.proc.stderr, "FXAS21002C")
+    assert summary["recorded"] == len(rec.samples(0))
+    assert summary["lost"] == int(gaps["count"][0])
+    assert summary["transfer errors"] == nacked and summary["retries"] == 0
+    # one failure episode: logged when it starts and, with its counts, when it ends
+    assert f.proc.stderr.count("transfer failed: Remote I/O error; retrying") == 1
+    assert f"transfers work again: {nacked} failed (EREMOTEIO)" in f.proc.stderr
 
 
 def test_random_nacks_are_retried(faulty) -> None:
@@ -95,9 +112,8 @@ def test_random_nacks_are_retried(faulty) -> None:
     kv = dict(x.split("=") for x in truth["detail"].split())
     transfers, nacked = int(kv["transfers"]), int(kv["nacked"])
     assert 0.02 < nacked / transfers < 0.09
-    line = next(x for x in f.proc.stderr.splitlines() if "FXAS21002C: recorded" in x)
-    read_errors = int(line.split("read errors ")[1].split(",")[0])
-    retries = int(line.split("retries ")[1])
+    summary = _summary(f.proc.stderr, "FXAS21002C")
+    read_errors, retries = summary["transfer errors"], summary["retries"]
     assert read_errors == nacked
     assert retries > 0.8 * nacked  # a lone NACK is retried at once, and the retry works
 
@@ -132,29 +148,45 @@ def test_bus_lockup(faulty) -> None:
 
 
 def test_chip_reset_mid_run(faulty) -> None:
-    """Registers back to defaults = standby: the daemon (no re-init) sees no new gyro data."""
+    """Registers back to defaults = standby: the daemon notices that no data comes, reads
+    CTRL_REG1 back, re-initialises the chip (one CHIP_REINIT event) and records on; the samples
+    the chip produced before the reset and never delivered are one estimated CHIP_RESET gap."""
     f = faulty("[fault]\ntype = reset\nchip = gyro\nat = 2\n")
     truth = _one_fault(f, "gyro", "reset")
     rec = f.rec()
     t_g = rec.samples(0).t_ns
-    assert t_g[-1] <= truth["t_start_ns"] + 1e9 / _odr(0) + 1e6
+    assert t_g[-1] > truth["t_start_ns"] + 3e9  # the gyro records again after the reset
+    reinit = _events(rec, 0, "CHIP_REINIT")
+    assert len(reinit) == 1 and "reset" in reinit[0].text
+    assert truth["t_start_ns"] < reinit[0].t_mono_ns < truth["t_start_ns"] + 0.2e9
+    gaps = rec.gaps(0)
+    assert len(gaps) <= 1 and all(gaps["reason"] == GAP_CHIP_RESET)
+    assert all(gaps["flags"] & GAP_ESTIMATED)
     assert rec.samples(1).t_ns[-1] > truth["t_start_ns"] + 3.5e9  # the accel goes on
-    assert len(rec.gaps(0)) == 0 and not _events(rec, 0, "READ_ERROR")
-    assert "FXAS21002C: recorded" in f.proc.stderr and "read errors 0" in f.proc.stderr
+    summary = _summary(f.proc.stderr, "FXAS21002C")
+    assert summary["re-initialisations"] == 1 and summary["transfer errors"] == 0
 
 
 def test_unplug_then_back(faulty) -> None:
-    """ENXIO while unplugged; back in power-on (standby) state, so nothing more is recorded."""
+    """ENXIO while unplugged: the chip is declared lost, probed every 0.2 s, and when it answers
+    in its power-on state it is re-initialised; one CHIP_REINIT event and one UNPLUG gap."""
     f = faulty("[fault]\ntype = unplug\nchip = gyro\nat = 2\nduration = 1\n")
     truth = _one_fault(f, "gyro", "unplug")
     rec = f.rec()
     ev = _events(rec, 0, "READ_ERROR")
     assert ev and all("ENXIO" in e.text for e in ev)
     assert all(truth["t_start_ns"] <= e.t_mono_ns < truth["t_end_ns"] for e in ev)
-    assert rec.samples(0).t_ns[-1] < truth["t_start_ns"]
-    assert len(rec.gaps(0)) == 0  # no data came back, so no GAP closes the failure
-    n = int(truth["detail"].split("transfers=")[1].split()[0])
-    assert f"read errors {n}," in f.proc.stderr
+    reinit = _events(rec, 0, "CHIP_REINIT")
+    assert len(reinit) == 1 and "unplugged" in reinit[0].text
+    assert truth["t_end_ns"] <= reinit[0].t_mono_ns < truth["t_end_ns"] + 0.3e9
+    gaps = rec.gaps(0)
+    assert len(gaps) == 1 and gaps["reason"][0] == GAP_UNPLUG and gaps["flags"][0] & GAP_ESTIMATED
+    t = rec.samples(0).t_ns
+    assert not np.any((t > truth["t_start_ns"]) & (t < truth["t_end_ns"]))  # no power, no data
+    assert t[-1] > truth["t_end_ns"] + 2e9  # recording again after the replug
+    summary = _summary(f.proc.stderr, "FXAS21002C")
+    assert summary["re-initialisations"] == 1 and summary["unplug"] == int(gaps["count"][0])
+    assert "not answering since" in f.proc.stderr
 
 
 def test_wrong_who_am_i_at_start(faulty) -> None:

@@ -32,6 +32,11 @@ static void progress(struct acct *a, int64_t t_ns)
 	}
 }
 
+void acct_alive(struct acct *a, int64_t t_ns)
+{
+	progress(a, t_ns);
+}
+
 /* Write the pending WRITER_BACKLOG gap, if any. 0 when written or nothing pending, -ENOBUFS
  * while the queue is still full, else the recorder's error. */
 static int flush_backlog(struct rec *r, struct acct *a, int64_t t_ns)
@@ -64,15 +69,18 @@ static void refuse(struct acct *a, int64_t t_ns)
 
 int acct_sample(struct rec *r, struct acct *a, const int16_t raw[3], int64_t t_ns, uint16_t flags)
 {
-	int err = flush_backlog(r, a, t_ns);
+	/* The sample first: while the queue refuses samples the backlog grows into one GAP, written
+	 * (with its lower seqs) as soon as a sample is taken again. */
+	int err = rec_sample(r, a->id, a->next_seq, t_ns, raw, flags);
 
-	if (err == 0)
-		err = rec_sample(r, a->id, a->next_seq, t_ns, raw, flags);
 	if (err == -ENOBUFS) {
 		refuse(a, t_ns);
 		return 0;
 	}
 	if (err < 0)
+		return err;
+	err = flush_backlog(r, a, t_ns);
+	if (err < 0 && err != -ENOBUFS)
 		return err;
 	a->next_seq++;
 	a->cnt.recorded++;

@@ -89,6 +89,10 @@ int acct_event(struct rec *r, struct acct *a, uint16_t code, int64_t t_ns, bool 
  * ACCT_EPISODE_QUIET_NS after its last failure with one line of counts. */
 void acct_check(struct acct *a, int64_t now_ns);
 
+/* The chip delivered data at t_ns (before it is numbered: a mode may hold samples back to stamp
+ * them later): not silent. */
+void acct_alive(struct acct *a, int64_t t_ns);
+
 /* Samples the chip is accounted to have produced so far (recorded + lost). */
 static inline uint32_t acct_produced(const struct acct *a)
 {

@@ -253,11 +253,13 @@ int acq_poll_temp(struct acq_loop *l, struct acq_sensor *s, int64_t now)
 	bool retried;
 	int err, rerr;
 
-	if (!s->chip->drv->ops->read_temp || now < s->next_temp_ns || s->lost)
+	if (!s->chip->drv->ops->read_temp || now < s->next_temp_ns)
 		return 0;
 	s->next_temp_ns += ACQ_TEMP_INTERVAL_NS;
 	if (s->next_temp_ns <= now) /* after a stall: next one a second from now */
 		s->next_temp_ns = now + ACQ_TEMP_INTERVAL_NS;
+	if (s->lost) /* not read while lost; the deadline still moves on (the loop waits on it) */
+		return 0;
 	err = acq_xfer(l, s, read_temp_op, &raw, &t0, &t1, &retried, &rerr);
 	if (rerr)
 		return rerr;

@@ -44,6 +44,7 @@ struct acq_sensor {
 	bool suspect;              /* the mode saw no data where data was due: check the chip */
 	int64_t suspect_ns;
 	int64_t next_probe_ns;
+	int64_t probe_interval_ns; /* set by the mode (0: ACQ_PROBE_INTERVAL_NS) */
 	int64_t last_ok_ns;        /* last successful transfer */
 	int64_t first_fail_ns;     /* first failed transfer after last_ok_ns */
 	int64_t last_data_ns;      /* last read that returned data (set by the mode) */

@@ -14,11 +14,14 @@
 /* Samples are stamped this many drains after their own: the fit then has observations on both
  * sides of them (a smoother, not a predictor), at the cost of ~0.1 s latency. */
 #define FIFO_LAG_DRAINS 8
-#define FIFO_PEND_MAX (SENSOR_FIFO_DEPTH * (FIFO_LAG_DRAINS + 2))
+/* Without an INT line the observations are brackets one sample period wide: no stamp before the
+ * fit holds this many (5 s of drains at 200 Hz, 0.6 s at 800 Hz). */
+#define FIFO_MIN_BRACKETS 64
+#define FIFO_PEND_MAX (SENSOR_FIFO_DEPTH * (FIFO_MIN_BRACKETS + FIFO_LAG_DRAINS + 2))
 #define FIFO_EDGES_MAX 16
 /* An INT-driven chip with no edge for this many watermark periods is drained on a timer (a
  * missed edge, or a chip that reset and has its interrupts off). */
-#define FIFO_WATCHDOG_PERIODS 3
+#define FIFO_WATCHDOG_PERIODS 1.5
 /* Bus clocks before the first data byte of a burst [S addr+W reg][Sr addr+R data...] P: F_STATUS
  * and F_CNT are latched there (1 + 9 + 9 + 1 + 9), of 30 + 9·len clocks in all. */
 #define FIFO_LATCH_CLOCKS 29.0
@@ -45,6 +48,7 @@ struct fifo_sensor {
 	int64_t next_base_ns;    /* undithered timer deadline */
 	int64_t next_drain_ns;   /* timer drain, or the INT watchdog */
 	int64_t backoff_ns;
+	int64_t empty_since_ns;  /* first drain that found the FIFO empty since data, or 0 */
 	uint64_t drain_no;
 	int64_t edges[FIFO_EDGES_MAX];
 	unsigned int n_edges;
@@ -61,7 +65,8 @@ struct fifo_read {
 
 unsigned int acq_fifo_default_watermark(double odr_hz)
 {
-	double room = SENSOR_FIFO_DEPTH - ceil((double)ACQ_FIFO_STALL_BUDGET_NS * odr_hz / 1e9) - 1;
+	/* margin: the sample a drain leaves behind, the dither of timer drains, the drain latency */
+	double room = SENSOR_FIFO_DEPTH - ceil((double)ACQ_FIFO_STALL_BUDGET_NS * odr_hz / 1e9) - 3;
 
 	if (room > ACQ_FIFO_MAX_WATERMARK)
 		return ACQ_FIFO_MAX_WATERMARK;
@@ -142,7 +147,9 @@ static void new_run(struct fifo_sensor *fs, int64_t now)
 	fs->next_edge_k = fs->wm - 1;
 	fs->prev_latch_ns = now;
 	fs->next_base_ns = now + fs->drain_ns;
-	fs->next_drain_ns = fs->s->irq ? now + FIFO_WATCHDOG_PERIODS * fs->drain_ns : fs->next_base_ns;
+	fs->next_drain_ns = fs->s->irq ? now + llround(FIFO_WATCHDOG_PERIODS * (double)fs->drain_ns)
+				       : fs->next_base_ns;
+	fs->empty_since_ns = 0;
 	fs->n_edges = 0;
 	tsfit_reset(&fs->fit, fs->period_ns);
 }
@@ -173,7 +180,7 @@ static int account_episode(struct acq_loop *l, struct fifo_sensor *fs, int64_t n
 static void schedule(struct fifo_sensor *fs, int64_t now)
 {
 	if (fs->s->irq) {
-		fs->next_drain_ns = now + FIFO_WATCHDOG_PERIODS * fs->drain_ns;
+		fs->next_drain_ns = now + llround(FIFO_WATCHDOG_PERIODS * (double)fs->drain_ns);
 		return;
 	}
 	fs->next_base_ns += fs->drain_ns;
@@ -289,13 +296,17 @@ static int drain(struct acq_loop *l, struct fifo_sensor *fs, int64_t now, bool f
 	fs->drain_no++;
 	if (r.b.count == 0 && !r.b.overflow) {
 		/* Nothing, where samples were due for three watermark periods: reset, or no clock. */
-		if ((double)(latch - s->last_data_ns) > FIFO_WATCHDOG_PERIODS * (double)fs->drain_ns)
-			acq_recover_suspect(s, now);
+		if (!fs->empty_since_ns)
+			fs->empty_since_ns = latch;
+		if ((double)(latch - s->last_data_ns) > 2.0 * (double)fs->drain_ns)
+			acq_recover_suspect(s, fs->empty_since_ns); /* the chip stopped before this */
 		fs->prev_latch_ns = latch;
 		schedule(fs, now);
 		return 0;
 	}
 	s->last_data_ns = latch;
+	fs->empty_since_ns = 0;
+	acct_alive(&s->a, latch);
 
 	/* The observation: a watermark edge is the instant of sample next_edge_k; a timer drain
 	 * brackets sample taken + count - 1 in (latch - P, latch]. */
@@ -343,6 +354,8 @@ static int drain(struct acq_loop *l, struct fifo_sensor *fs, int64_t now, bool f
 	fs->next_edge_k = level < fs->wm ? fs->taken + fs->wm - 1 : fs->taken + level;
 	fs->prev_latch_ns = latch;
 	schedule(fs, now);
+	if (!s->irq && fs->fit.n < FIFO_MIN_BRACKETS)
+		return 0;
 	return emit(l, fs, fs->drain_no >= FIFO_LAG_DRAINS ? fs->drain_no - FIFO_LAG_DRAINS : 0);
 }
 
@@ -378,6 +391,7 @@ int acq_fifo_run(const struct acq_params *p, struct acq_outcome *out)
 		fs[i].wm = p->fifo_watermark;
 		fs[i].period_ns = 1e9 / p->sensors[i].a.odr_hz;
 		fs[i].drain_ns = llround(fs[i].wm * fs[i].period_ns);
+		p->sensors[i].probe_interval_ns = fs[i].drain_ns;
 		/* Prime: empty the FIFO of what bring-up left in it; seq 0 is the first sample after. */
 		(void)read_fifo_op(fs[i].s, &r);
 	}

@@ -20,8 +20,8 @@
 #define ACQ_FIFO_MAX_WATERMARK 16
 
 /* The default watermark at odr_hz: the largest W <= 16 that leaves room in the 32-sample FIFO
- * for a 30 ms stall plus one sample of drain latency (8 at 800 Hz: 1/8 transfer per sample;
- * 16 at 400 Hz and below). */
+ * for a 30 ms stall plus three samples of margin (the sample a drain leaves, the dither, the
+ * drain latency): 5 at 800 Hz (1/5 transfer per sample), 16 at 400 Hz and below. */
 unsigned int acq_fifo_default_watermark(double odr_hz);
 
 /* The stated bound of the reconstructed timestamps' error, ns (format.md, ts_error_bound_ns). */

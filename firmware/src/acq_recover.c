@@ -6,6 +6,13 @@
 
 #include "timeutil.h"
 
+static int64_t probe_interval(const struct acq_sensor *s)
+{
+	return s->probe_interval_ns > 0 && s->probe_interval_ns < ACQ_PROBE_INTERVAL_NS
+		       ? s->probe_interval_ns
+		       : ACQ_PROBE_INTERVAL_NS;
+}
+
 void acq_recover_start(struct acq_sensor *s, int64_t now)
 {
 	s->lost = s->suspect = false;
@@ -51,7 +58,7 @@ static int reinit(struct acq_loop *l, struct acq_sensor *s, int64_t now, uint16_
 			s->first_fail_ns = hi;
 			s->last_ok_ns = lo;
 		}
-		s->next_probe_ns = time_mono_ns() + ACQ_PROBE_INTERVAL_NS;
+		s->next_probe_ns = time_mono_ns() + probe_interval(s);
 		return ACQ_CHIP_DOWN;
 	}
 	s->lost = s->suspect = false;
@@ -78,10 +85,10 @@ int acq_recover_poll(struct acq_loop *l, struct acq_sensor *s, int64_t now)
 	    now - s->last_ok_ns >= ACQ_LOST_NS) {
 		s->lost = true;
 			s->next_probe_ns = now;
-		log_msg("%s at 0x%02X on %s: not answering since %.3f s ago; re-probing every %.1f s",
+		log_msg("%s at 0x%02X on %s: not answering since %.3f s ago; re-probing every %.3f s",
 			s->a.chip, s->a.addr, l->p->bus_path,
 			(double)(now - s->last_ok_ns) / (double)NS_PER_SEC,
-			(double)ACQ_PROBE_INTERVAL_NS / (double)NS_PER_SEC);
+			(double)probe_interval(s) / (double)NS_PER_SEC);
 	}
 	if (!s->lost && !s->suspect)
 		return ACQ_CHIP_OK;
@@ -95,7 +102,7 @@ int acq_recover_poll(struct acq_loop *l, struct acq_sensor *s, int64_t now)
 			return reinit(l, s, now, REC_GAP_CHIP_RESET, s->last_data_ns, s->suspect_ns);
 		return ACQ_CHIP_OK; /* configured (no data yet), or a transfer error the mode counts */
 	}
-	s->next_probe_ns = now + ACQ_PROBE_INTERVAL_NS;
+	s->next_probe_ns = now + probe_interval(s);
 	if (sensor_err_is_transfer(err))
 		return ACQ_CHIP_DOWN;
 	if (err == 0) {

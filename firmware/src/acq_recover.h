@@ -1,7 +1,8 @@
 /* acq_recover.h - bring back a chip that reset or stopped answering, for every mode.
  *
  * A chip is *lost* after ACQ_LOST_FAILURES consecutive failed transfers spanning ACQ_LOST_NS; it
- * is then probed every ACQ_PROBE_INTERVAL_NS (one CTRL_REG1 read-back) instead of being read. A
+ * is then probed every ACQ_PROBE_INTERVAL_NS (or the mode's shorter probe_interval_ns: the FIFO
+ * mode probes once per drain interval, so a chip that kept its data loses none of it) (one CTRL_REG1 read-back) instead of being read. A
  * chip is *suspect* when its mode saw no data where data was due; the next poll reads CTRL_REG1
  * back. A chip that answers with its configuration intact resumes (a bus fault, not a chip
  * fault: the mode's own accounting finds what was lost). A chip that lost its configuration

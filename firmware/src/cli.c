@@ -533,7 +533,7 @@ void cli_print_help(FILE *f)
 		"Acquisition:\n"
 		"  --mode MODE          timer, drdy or fifo (default: fifo)\n"
 		"  --rate HZ            output data rate of both chips: " CLI_RATES_TEXT " (default: 200)\n"
-		"  --watermark N|auto   FIFO watermark in samples, 1..31; auto: 16, or at 800 Hz 7 so a\n"
+		"  --watermark N|auto   FIFO watermark in samples, 1..31; auto: 16, or at 800 Hz 5 so a\n"
 		"                       30 ms stall loses nothing (default: auto)\n"
 		"  --duration SECONDS   stop after this long (s/m/h suffix, decimals allowed);\n"
 		"                       0 = until SIGINT/SIGTERM (default: 0)\n"

@@ -111,7 +111,7 @@ static void test_defaults(void **state)
 	assert_false(c.gyro_int.wired);
 	assert_false(c.accel_int.wired);
 	assert_false(c.int_active_high);
-	assert_int_equal(c.fifo_watermark, 16);
+	assert_int_equal(c.fifo_watermark, 0); /* auto */
 	assert_int_equal(c.fsync_interval_ns, 1000000000LL);
 	assert_int_equal(c.rotate_bytes, 0);
 	assert_int_equal(c.rotate_interval_ns, 0);
@@ -124,10 +124,12 @@ static void test_defaults(void **state)
 
 static void test_new_options(void **state)
 {
-	struct cli_config c;
+	struct cli_config c, a;
 	char err[256];
 
 	(void)state;
+	assert_int_equal(parse(&a, err, "--watermark", "9", "--watermark", "auto", NULL), 0);
+	assert_int_equal(a.fifo_watermark, 0);
 	assert_int_equal(parse(&c, err, "--gyro-int", "gpiochip0:17", "--accel-int",
 			       "/dev/gpiochip1:4:2", "--int-active", "high", "--watermark", "31",
 			       "--fsync-interval", "0.01", "--rotate-size", "64M", "--rotate-time",
@@ -324,6 +326,7 @@ static void test_bad_values(void **state)
 	expect_bad("int active", "--int-active", "rising");
 	expect_bad("watermark", "--watermark", "0");
 	expect_bad("watermark", "--watermark", "32");
+	expect_bad("watermark", "--watermark", "Auto");
 	expect_bad("fsync", "--fsync-interval", "0");
 	expect_bad("fsync", "--fsync-interval", "0.001");
 	expect_bad("fsync", "--fsync-interval", "61");
@@ -370,7 +373,7 @@ static void test_error_messages(void **state)
 	assert_string_equal(err, "option '--duration' requires an argument");
 	assert_int_equal(parse(&c, err, "--watermark", "40", NULL), -EINVAL);
 	assert_string_equal(err, "invalid --watermark '40': must be a sample count 1..31 (FIFO "
-			    "depth 32)");
+			    "depth 32) or auto");
 	assert_int_equal(parse(&c, err, "--sensors", "gyro", "--sensors", "mag", NULL), -EINVAL);
 	assert_string_equal(err, "invalid --sensors 'mag': unknown sensor 'mag' (known: gyro, accel)");
 	if (!fifo_built()) {
@@ -402,7 +405,7 @@ static void test_help_lists_defaults_and_exit_codes(void **state)
 	assert_non_null(strstr(buf, "--version"));
 	assert_non_null(strstr(buf, "format v1.1"));
 	assert_non_null(strstr(buf, "(default: fifo)"));
-	assert_non_null(strstr(buf, "(default: 16)"));
+	assert_non_null(strstr(buf, "(default: auto)"));
 	assert_non_null(strstr(buf, "(default: 60)"));
 	assert_non_null(strstr(buf, "(default: -1)"));
 	assert_non_null(strstr(buf, "(default: low)"));
