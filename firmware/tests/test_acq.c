@@ -478,7 +478,7 @@ static void test_default_watermark(void **state)
 	const double rates[] = { 1.5625, 12.5, 50, 100, 200, 400, 800 };
 
 	(void)state;
-	assert_int_equal(acq_fifo_default_watermark(800), 7);
+	assert_int_equal(acq_fifo_default_watermark(800), 5);
 	assert_int_equal(acq_fifo_default_watermark(400), 16);
 	assert_int_equal(acq_fifo_default_watermark(200), 16);
 	assert_int_equal(acq_fifo_default_watermark(12.5), 16);
