@@ -276,3 +276,31 @@ uint32_t acq_episode_estimate(const struct acq_sensor *s)
 
 	return n > 0.5 ? (uint32_t)llround(n) : 0;
 }
+
+int acq_read_edges(struct acq_sensor *s, int64_t *t_ns, unsigned int max, int64_t now)
+{
+	int n = gpio_line_read(s->irq, t_ns, max, now);
+
+	if (n != -EPROTO)
+		return n;
+	log_msg("%s: GPIO line %s reports event times not on CLOCK_MONOTONIC (Linux < 5.7): use "
+		"--mode fifo without INT lines", s->a.chip, gpio_line_name(s->irq));
+	s->fatal_err = -EPROTO;
+	return 0;
+}
+
+int acq_finish_lost(struct acq_loop *l, int err)
+{
+	const struct acq_params *p = l->p;
+
+	for (unsigned int i = 0; i < p->n_sensors && !err; i++) {
+		struct acq_sensor *s = &p->sensors[i];
+		bool pending;
+
+		err = acq_recover_finish(l, s, time_mono_ns(), &pending);
+		if (!err && pending)
+			err = acct_gap(p->rec, &s->a, acq_episode_estimate(s), time_mono_ns(),
+				       s->episode_reason, REC_GAP_ESTIMATED);
+	}
+	return err;
+}

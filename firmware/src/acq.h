@@ -118,6 +118,15 @@ int acq_poll_temp(struct acq_loop *l, struct acq_sensor *s, int64_t now_ns);
  * (lo..hi; the midpoint), at the nominal ODR from last_sample_ns; at least 0. */
 uint32_t acq_episode_estimate(const struct acq_sensor *s);
 
+/* After POLLIN on the sensor's INT line: up to max edge times (gpio_line_read). A kernel whose
+ * event times are not CLOCK_MONOTONIC (Linux < 5.7) is logged and becomes the sensor's fatal
+ * error (0 edges returned); other errors pass up unchanged. */
+int acq_read_edges(struct acq_sensor *s, int64_t *t_ns, unsigned int max, int64_t now_ns);
+
+/* At the end of a run, for a mode without a clock model: a chip still lost gets its CHIP_LOST
+ * EVENT and its episode GAP estimated at the nominal ODR (acq_episode_estimate). */
+int acq_finish_lost(struct acq_loop *l, int err);
+
 /* Poll the non-blocking signalfd: 1 and *stop_reason (REC_STOP_SIGINT/SIGTERM) if a signal
  * arrived, 0 if none, or a negative errno. */
 int acq_check_signal(int sigfd, uint16_t *stop_reason);

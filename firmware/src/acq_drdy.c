@@ -164,15 +164,8 @@ int acq_drdy_run(const struct acq_params *p, struct acq_outcome *out)
 		for (unsigned int i = 0; i < p->n_sensors && !err; i++) {
 			if (pfd[1 + i].revents & POLLIN) {
 				int64_t t[DRDY_EDGES_MAX];
-				int n = gpio_line_read(p->sensors[i].irq, t, DRDY_EDGES_MAX, now);
+				int n = acq_read_edges(&p->sensors[i], t, DRDY_EDGES_MAX, now);
 
-				if (n == -EPROTO) {
-					log_msg("%s: GPIO line %s reports event times not on "
-						"CLOCK_MONOTONIC (Linux < 5.7): use --mode fifo",
-						p->sensors[i].a.chip, gpio_line_name(p->sensors[i].irq));
-					p->sensors[i].fatal_err = -EPROTO;
-					continue;
-				}
 				/* level-triggered: one assertion per read; the first after the last read
 				 * (edges from before it, e.g. from bring-up, were served by it) */
 				for (int j = 0; j < n && !ds[i].have_edge; j++) {
@@ -190,13 +183,5 @@ int acq_drdy_run(const struct acq_params *p, struct acq_outcome *out)
 		if (!err)
 			err = acq_tail(&l, now);
 	}
-	for (unsigned int i = 0; i < p->n_sensors && !err; i++) {
-		bool pending;
-
-		err = acq_recover_finish(&l, &p->sensors[i], time_mono_ns(), &pending);
-		if (!err && pending)
-			err = acct_gap(p->rec, &p->sensors[i].a, acq_episode_estimate(&p->sensors[i]),
-				       time_mono_ns(), p->sensors[i].episode_reason, REC_GAP_ESTIMATED);
-	}
-	return acq_end(&l, err);
+	return acq_end(&l, acq_finish_lost(&l, err));
 }

@@ -362,14 +362,13 @@ static int drain(struct acq_loop *l, struct fifo_sensor *fs, int64_t now, bool f
 static int read_edges(struct fifo_sensor *fs, int64_t now)
 {
 	int64_t t[FIFO_EDGES_MAX];
-	int n = gpio_line_read(fs->s->irq, t, FIFO_EDGES_MAX, now);
+	int n = acq_read_edges(fs->s, t, FIFO_EDGES_MAX, now);
 
 	if (n < 0)
 		return n;
 	for (int i = 0; i < n; i++) {
-		if (fs->n_edges == FIFO_EDGES_MAX) { /* keep the oldest: the one a drain serves */
-			break;
-		}
+		if (fs->n_edges == FIFO_EDGES_MAX)
+			break; /* keep the oldest: the one a drain serves */
 		fs->edges[fs->n_edges++] = t[i];
 	}
 	return n;
@@ -434,13 +433,6 @@ int acq_fifo_run(const struct acq_params *p, struct acq_outcome *out)
 			err = read_edges(&fs[map[j]], now);
 			if (err > 0)
 				err = 0;
-			if (err == -EPROTO) {
-				log_msg("%s: GPIO line %s reports event times not on CLOCK_MONOTONIC "
-					"(Linux < 5.7): use --mode fifo without an INT line",
-					p->sensors[map[j]].a.chip, gpio_line_name(p->sensors[map[j]].irq));
-				p->sensors[map[j]].fatal_err = -EPROTO;
-				err = 0;
-			}
 		}
 		for (unsigned int i = 0; i < p->n_sensors && !err; i++)
 			if (fs[i].n_edges || now >= fs[i].next_drain_ns)

@@ -145,13 +145,5 @@ int acq_timer_run(const struct acq_params *p, struct acq_outcome *out)
 		if (!err)
 			err = acq_tail(&l, now);
 	}
-	for (unsigned int i = 0; i < p->n_sensors && !err; i++) {
-		bool pending;
-
-		err = acq_recover_finish(&l, &p->sensors[i], time_mono_ns(), &pending);
-		if (!err && pending)
-			err = acct_gap(p->rec, &p->sensors[i].a, acq_episode_estimate(&p->sensors[i]),
-				       time_mono_ns(), p->sensors[i].episode_reason, REC_GAP_ESTIMATED);
-	}
-	return acq_end(&l, err);
+	return acq_end(&l, acq_finish_lost(&l, err));
 }
