@@ -13,7 +13,7 @@ import numpy as np
 from . import textio
 from .cliutil import UsageError, fmt, is_recording, open_recording
 from .jitter import jitter
-from .series import timestamp_error_ns
+from .series import measure_rate, timestamp_error_ns
 
 __all__ = ["jitter_report", "print_jitter"]
 
@@ -34,9 +34,12 @@ def jitter_report(path: str | list[str], time_column: int | None = None,
             for s in rec.sensors:
                 c = rec.columns(s, ("t_ns", "seq", "flags"))
                 g = rec.gaps(s).copy()
-                ts_err = timestamp_error_ns(s, c.pop("flags"))
+                flags = c.pop("flags")
+                ts_err = timestamp_error_ns(s, flags)
+                fit = measure_rate(rec, s, c["t_ns"], c["seq"], flags, g)
+                del flags
                 res = jitter(c["t_ns"], c["seq"], rate_hz or s.odr_hz, gaps=g,
-                             timestamp_error_ns=ts_err).to_dict()
+                             timestamp_error_ns=ts_err, rate_fit=fit).to_dict()
                 del c
                 res["timestamp_error_s"] = ts_err * 1e-9
                 res["gap_records"] = {"count": len(g),
@@ -73,6 +76,9 @@ def print_jitter(r: dict[str, Any]) -> None:
             print(f"  rate fit: lower envelope of the polled stamps, {s['rate_segments']} "
                   f"segment(s); {s['rate_bridged_gaps']} seq gap(s) bridged, their GAP "
                   f"counts off by {s['rate_recounted_samples']} sample(s) in total")
+        elif s["rate_method"] == "drain":
+            print(f"  rate fit: FIFO drain reads (each a one-period bracket on the sample "
+                  f"clock), {s['rate_segments']} segment(s)")
         elif s["rate_method"] == "lsq":
             print(f"  rate fit: least squares, one offset per run of consecutive seq "
                   f"({s['rate_segments']} runs)")

@@ -13,7 +13,7 @@ import numpy as np
 
 from ._arrays import sorted_unique
 
-__all__ = ["IntervalStats", "JitterResult", "RateFit", "fit_rate", "jitter"]
+__all__ = ["IntervalStats", "JitterResult", "RateFit", "fit_rate", "fit_rate_brackets", "jitter"]
 
 
 @dataclass(frozen=True)
@@ -36,7 +36,7 @@ class IntervalStats:
 class RateFit:
     """Sample period fitted to the timestamps, with how far it can be trusted.
 
-    Two methods (``method``):
+    Three methods (``method``; ``"drain"``: :func:`fit_rate_brackets`):
 
     ``"envelope"`` (timer-polling timestamps, ``timestamp_error_ns`` > 0)
         A read returns the chip's latest sample, so a stamp is the sample's true instant plus
@@ -114,10 +114,10 @@ class RateFit:
     def uncertainty_ppm(self) -> float:
         """What the rate can be trusted to, ppm.
 
-        ``"envelope"``: the bound itself (not a statistical spread).
+        ``"envelope"``, ``"drain"``: the bound itself (not a statistical spread).
         ``"lsq"``: the larger of 3 standard errors and the resolution.
         """
-        if self.method == "envelope":
+        if self.method in ("envelope", "drain"):
             return self.resolution_ppm
         return max(3.0 * self.stderr_ppm, self.resolution_ppm)
 
@@ -144,7 +144,7 @@ class JitterResult:
         Whether |rate_error_ppm| exceeds ``rate_uncertainty_ppm``; False means the record cannot
         tell the clock error from zero (too short, or timestamps too coarse).
     rate_method : str or None
-        :attr:`RateFit.method`: ``"envelope"`` or ``"lsq"``.
+        :attr:`RateFit.method`: ``"envelope"``, ``"drain"`` or ``"lsq"``.
     rate_segments, rate_bridged_gaps, rate_recounted_samples : int or None
         See :class:`RateFit` (``segments``, ``bridged_gaps``, ``recounted_samples``).
     interval_s : IntervalStats
@@ -522,6 +522,185 @@ def _envelope(t: np.ndarray, sq: np.ndarray, q: float) -> RateFit | None:
                    recounted_samples=recount, late_stamps=late)
 
 
+_PRUNE_BLOCK = 64   # drains per block when keeping only the reads that can bound the line
+
+
+def _bracket_gap(ys: np.ndarray, ye: np.ndarray, k: np.ndarray, starts: np.ndarray,
+                 period: float, grow: float) -> float:
+    """max over segments of max(ys − T·k) − min(ye − T·k) − T·(1 + grow), ns: < 0 iff a line
+    of slope T (one offset per segment) has every drain's newest sample at or before its late
+    edge ye and the next sample after its early edge ys (the bracket widened by T · grow)."""
+    hi = np.maximum.reduceat(ys - period * k, starts)
+    lo = np.minimum.reduceat(ye - period * k, starts)
+    return float((hi - lo).max()) - period * (1.0 + grow)
+
+
+def _prune(ys: np.ndarray, ye: np.ndarray, k: np.ndarray, seg: np.ndarray,
+           periods: tuple[float, float]) -> np.ndarray:
+    """Mask of the reads that hold a block's extreme at either end of the period range: the
+    constraints of the others are implied up to (range width) x (block's index span), and
+    dropping constraints only widens the feasible set (a relaxation, never a narrower bound)."""
+    n = int(ys.size)
+    edges = np.union1d(np.arange(0, n, _PRUNE_BLOCK),
+                       np.flatnonzero(np.diff(seg) != 0) + 1).astype(np.int64)
+    block = np.repeat(np.arange(edges.size), np.diff(np.concatenate((edges, [n]))))
+    keep = np.zeros(n, dtype=bool)
+    for period in periods:
+        u = ys - period * k
+        keep |= u == np.maximum.reduceat(u, edges)[block]
+        u = ye - period * k
+        keep |= u == np.minimum.reduceat(u, edges)[block]
+    return keep
+
+
+def _bracket_interval(ys: np.ndarray, ye: np.ndarray, k: np.ndarray, starts: np.ndarray,
+                      ref: float, width: float, grow: float) -> tuple[float, float] | None:
+    """The periods T in [ref − width, ref + width] that :func:`_bracket_gap` admits (a convex
+    function of T, so an interval): its minimum by golden section, then each end by bisection.
+    None when no period is admitted."""
+    def g(period: float) -> float:
+        return _bracket_gap(ys, ye, k, starts, period, grow)
+
+    a, b = ref - width, ref + width
+    r = 0.5 * (np.sqrt(5.0) - 1.0)
+    c, d = b - r * (b - a), a + r * (b - a)
+    fc, fd = g(c), g(d)
+    while b - a > 1e-7 * width:
+        if fc < fd:
+            b, d, fd = d, c, fc
+            c = b - r * (b - a)
+            fc = g(c)
+        else:
+            a, c, fc = c, d, fd
+            d = a + r * (b - a)
+            fd = g(d)
+        if min(fc, fd) < 0:
+            break
+    best = c if fc < fd else d
+    if g(best) >= 0:
+        return None
+    ends = []
+    for out in (ref - width, ref + width):
+        inside = best
+        if g(out) < 0:
+            ends.append(out)  # (the range was too narrow: the caller widens it)
+            continue
+        for _ in range(60):
+            mid = 0.5 * (inside + out)
+            if g(mid) < 0:
+                inside = mid
+            else:
+                out = mid
+            if abs(out - inside) <= 1e-12 * ref:
+                break
+        ends.append(out)  # the first period outside, so the interval holds the exact set
+    return ends[0], ends[1]
+
+
+def _bracket_solve(ys: np.ndarray, ye: np.ndarray, k: np.ndarray, cut: np.ndarray,
+                   ref: float) -> tuple[float, float] | None:
+    """Feasible periods (lo, hi), ns, for the drains of ``cut``-separated segments; the band
+    grows past one period (by 1/32 … 1) only when no period is feasible (a drifting rate)."""
+    seg = np.concatenate(([0], np.cumsum(cut)))
+    for grow in (0.0, _MARGIN, 0.125, 0.25, 0.5, 1.0):
+        width = 2e-3 * ref
+        keep = _prune(ys, ye, k, seg, (ref - width, ref + width))
+        iv = None
+        for _ in range(4):
+            sk = seg[keep]
+            st = np.concatenate(([0], np.flatnonzero(np.diff(sk) != 0) + 1))
+            iv = _bracket_interval(ys[keep], ye[keep], k[keep], st, ref, width, grow)
+            if iv is None:
+                break
+            if iv[0] <= ref - width or iv[1] >= ref + width:
+                width *= 4.0  # the range clipped the interval: widen it
+                if width > 0.05 * ref:
+                    iv = None
+                    break
+            else:
+                ref, width = 0.5 * (iv[0] + iv[1]), max(iv[1] - iv[0], 1e-9 * ref)
+                width *= 2.0
+            keep = _prune(ys, ye, k, seg, (ref - width, ref + width))
+        if iv is not None:
+            return iv
+    return None
+
+
+def fit_rate_brackets(read_ns: np.ndarray, latest: np.ndarray, cut: np.ndarray | None = None,
+                      excess_ns: np.ndarray | None = None) -> RateFit | None:
+    """Fit the sample period to FIFO drain reads (``method="drain"``; docs/analysis.md §1).
+
+    A FIFO burst read that starts at ``read_ns`` finds the chip's samples up to ``latest``
+    (the seq of the newest sample in the FIFO: ``seq_first + fifo_count − 1`` of a DRAIN record
+    that did not overflow). The chip latches the FIFO's state at the start of the bus transfer,
+    a constant time c after a typical read's start, so the newest sample was produced before
+    read + c and the next one after it: one bracket of one period per drain, on the read's
+    clock. The reconstructed sample stamps are the daemon's estimate from the same reads;
+    fitting them would restate the daemon's fit, not measure the clock. A read delayed between
+    its start stamp and the transfer (preempted) latches later than read + c by at most how
+    much longer it took than a typical read of as many bytes (``excess_ns``): its bracket's
+    early edge is moved by that much, so the true line passes through every bracket whatever
+    delayed a read. The feasible set — the periods for which one line per segment passes
+    through every bracket — is an interval, computed exactly (reads that cannot bind are
+    left out first, a relaxation: never narrower); rate = 1 / its midpoint, bound = its
+    half-width. A drifting rate can leave no line through every bracket: then the brackets are
+    widened (by 1/32 of a period up to a period) until one passes, and if the halves of the
+    record give disjoint intervals, the hull of the three holds the mean rate.
+
+    Parameters
+    ----------
+    read_ns : ndarray of int64, shape (D,)
+        Start of each drain's burst read, CLOCK_MONOTONIC ns, in time order.
+    latest : ndarray of int64, shape (D,)
+        Unwrapped seq of the newest sample in the FIFO at that read.
+    cut : ndarray of bool, shape (D − 1,), optional
+        True where the sample count between two drains is not known exactly (an ``ESTIMATED``
+        GAP, a re-initialised chip): the segments on either side get their own offset.
+    excess_ns : ndarray, shape (D,), optional
+        How much longer than a typical read of its length each read took, ns (≥ 0; default 0).
+
+    Returns
+    -------
+    RateFit or None
+        None with fewer than three drains in the longest segment or no feasible period.
+    """
+    t0 = np.asarray(read_ns)
+    k0 = np.asarray(latest, dtype=np.int64)
+    if t0.size < 3:
+        return None
+    c = np.zeros(t0.size - 1, dtype=bool) if cut is None else np.asarray(cut, dtype=bool).copy()
+    c |= np.diff(k0) < 0  # (a seq that goes back cannot share a line)
+    ys = (t0 - t0[0]).astype(np.float64)
+    ye = ys if excess_ns is None else ys + np.maximum(np.asarray(excess_ns, np.float64), 0.0)
+    k = (k0 - k0[0]).astype(np.float64)
+    starts, stops = _segments(c)
+    a = int(np.argmax(stops - starts))
+    x, yy = k[starts[a]:stops[a]], ys[starts[a]:stops[a]]
+    if x.size < 3 or float(np.ptp(x)) <= 0:
+        return None
+    x = x - x.mean()
+    ref = float(np.dot(x, yy - yy.mean())) / float(np.dot(x, x))
+    if not ref > 0:
+        return None
+    iv = _bracket_solve(ys, ye, k, c, ref)
+    if iv is None:
+        return None
+    h = ys.size // 2
+    if min(h, ys.size - h) >= 3:
+        iv1 = _bracket_solve(ys[:h], ye[:h], k[:h], c[:h - 1], ref)
+        iv2 = _bracket_solve(ys[h:], ye[h:], k[h:], c[h:], ref)
+        if iv1 is not None and iv2 is not None and max(iv1[0], iv2[0]) > min(iv1[1], iv2[1]):
+            iv = (min(iv1[0], iv2[0], iv[0]), max(iv1[1], iv2[1], iv[1]))
+    period, bound = 0.5 * (iv[0] + iv[1]), 0.5 * (iv[1] - iv[0])
+    u = ys - period * k
+    u -= np.repeat(np.minimum.reduceat(u, starts), stops - starts)
+    a0, a1 = int(starts[a]), int(stops[a])
+    stderr = _slope_stderr(k[a0:a1], u[a0:a1])
+    return RateFit(rate_hz=1e9 / period, stderr_ppm=stderr / period * 1e6,
+                   resolution_ppm=bound / period * 1e6, runs=int(starts.size), method="drain",
+                   segments=int(starts.size))
+
+
 def fit_rate(t_ns: np.ndarray, seq: np.ndarray, timestamp_error_ns: float = 0.0) -> RateFit | None:
     """Fit the sample period to timestamps against sequence numbers (see :class:`RateFit`).
 
@@ -569,7 +748,7 @@ def _interval_stats(dt_ns: np.ndarray) -> IntervalStats:
 
 def jitter(t_ns: np.ndarray, seq: np.ndarray | None = None, rate_nominal_hz: float | None = None,
            gaps: np.ndarray | None = None, first_seq: int | None = 0,
-           timestamp_error_ns: float = 0.0) -> JitterResult:
+           timestamp_error_ns: float = 0.0, rate_fit: RateFit | None = None) -> JitterResult:
     """Timing statistics of a sample stream.
 
     Parameters
@@ -589,6 +768,9 @@ def jitter(t_ns: np.ndarray, seq: np.ndarray | None = None, rate_nominal_hz: flo
     timestamp_error_ns : float
         Half the poll period of timer-polling timestamps, ns (see :func:`fit_rate`); 0 when
         the timestamps have no known structure.
+    rate_fit : RateFit, optional
+        The rate measured another way (:func:`fit_rate_brackets` from a FIFO recording's
+        drains); default :func:`fit_rate` of ``t_ns`` and ``seq``.
 
     Returns
     -------
@@ -597,7 +779,7 @@ def jitter(t_ns: np.ndarray, seq: np.ndarray | None = None, rate_nominal_hz: flo
     t = np.asarray(t_ns)
     n = int(t.size)
     s = np.arange(n, dtype=np.int64) if seq is None else np.asarray(seq, dtype=np.int64)
-    fit = fit_rate(t, s, timestamp_error_ns)
+    fit = fit_rate(t, s, timestamp_error_ns) if rate_fit is None else rate_fit
     rate = None if fit is None else fit.rate_hz
     ppm = resolved = None
     if fit is not None and rate_nominal_hz:

@@ -32,8 +32,9 @@ from typing import Literal
 import numpy as np
 
 from . import format as F
-from .jitter import fit_rate
-from .reader import Recording, SensorInfo
+from ._arrays import sorted_unique
+from .jitter import RateFit, fit_rate, fit_rate_brackets
+from .reader import Recording, SensorInfo, _unwrap_inplace
 
 __all__ = [
     "GapPolicy",
@@ -184,6 +185,85 @@ def timestamp_error_ns(sensor: SensorInfo, flags: np.ndarray) -> float:
     return 1e9 / (4.0 * sensor.odr_hz) if measured and sensor.odr_hz > 0 else 0.0
 
 
+#: Depth of both chips' FIFOs, samples: a drain that found it full (stop mode) does not show the
+#: newest sample produced.
+FIFO_DEPTH = 32
+
+
+def drain_brackets(drains: np.ndarray, gaps: np.ndarray | None = None,
+                   max_seq: int | None = None
+                   ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """The one-period brackets that a FIFO recording's DRAIN records measure (format.md §3.6).
+
+    Returns ``(read_ns, latest, cut, excess_ns)`` for :func:`imulog.jitter.fit_rate_brackets`:
+    each kept drain's ``t_read_start_ns`` (int64, ns); the unwrapped seq of the newest sample
+    then in the FIFO (``seq_first + fifo_count − 1``, plus the counts of GAPs inside that span:
+    samples lost while the FIFO was full are numbered after the ones it held); True between two
+    drains whose sample count apart is an estimate (an ``ESTIMATED`` GAP between them); how
+    much longer than the median read of as many samples each read took (float64, ns, ≥ 0).
+    Left out: drains that overflowed or found the FIFO full (the newest sample produced was not
+    in it), empty ones, and with ``max_seq`` those whose newest sample lies past it.
+    """
+    seq_first = drains["seq_first"].astype(np.int64)
+    _unwrap_inplace(seq_first)
+    count = drains["fifo_count"].astype(np.int64)
+    latest = seq_first + count - 1
+    g_seq = g_cnt = None
+    if gaps is not None and len(gaps):
+        g_seq = gaps["seq_first"].astype(np.int64)
+        _unwrap_inplace(g_seq)
+        order = np.argsort(g_seq, kind="stable")
+        g_seq = g_seq[order]
+        g_cnt = np.concatenate(([0], np.cumsum(gaps["count"].astype(np.int64)[order])))
+        # A gap inside a drain's FIFO content (samples lost while it was full, numbered after
+        # the ones it held) puts the newest sample that many seqs further on.
+        before = g_cnt[np.searchsorted(g_seq, seq_first, side="right")]
+        x = latest
+        for _ in range(3):
+            x = latest + g_cnt[np.searchsorted(g_seq, x, side="right")] - before
+        latest = x
+    keep = ((drains["flags"] & 1) == 0) & (count >= 1) & (count < FIFO_DEPTH)
+    if max_seq is not None:
+        keep &= latest <= max_seq
+    read_ns = drains["t_read_start_ns"].astype(np.int64)[keep]
+    dur = (drains["t_read_end_ns"].astype(np.int64)[keep] - read_ns).astype(np.float64)
+    n = drains["n_samples"].astype(np.int64)[keep]
+    typical = np.zeros(int(n.max()) + 1 if n.size else 1)
+    for m in sorted_unique(n):  # (one median per read length: at most the FIFO depth)
+        typical[m] = np.median(dur[n == m])
+    excess = np.maximum(dur - typical[n], 0.0)
+    latest = latest[keep]
+    cut = np.zeros(max(int(latest.size) - 1, 0), dtype=bool)
+    if g_seq is not None and latest.size >= 2:
+        est = gaps["seq_first"].astype(np.int64)
+        _unwrap_inplace(est)
+        est = est[(gaps["flags"] & F.GAP_FLAG_ESTIMATED) != 0]
+        i = np.searchsorted(latest, est, side="left") - 1  # latest[i] < gap <= latest[i + 1]
+        i = i[(i >= 0) & (i < cut.size)]
+        cut[i] = True
+    return read_ns, latest, cut, excess
+
+
+def measure_rate(rec: Recording, sensor: SensorInfo, t_ns: np.ndarray, seq: np.ndarray,
+                 flags: np.ndarray, gaps: np.ndarray | None = None) -> RateFit | None:
+    """The sample rate as the record measures it (docs/analysis.md §1).
+
+    A FIFO recording with DRAIN records: :func:`imulog.jitter.fit_rate_brackets` of its drain
+    reads up to the last of these samples (the samples' stamps are reconstructed from the same
+    reads). Otherwise :func:`imulog.jitter.fit_rate` of the stamps, with the structure
+    :func:`timestamp_error_ns` tells. None when neither fits.
+    """
+    if sensor.acq_mode == F.ACQ_FIFO and seq.size:
+        drains = rec.drains(sensor)
+        if len(drains) >= 3:
+            read_ns, latest, cut, excess = drain_brackets(
+                drains, gaps if gaps is not None else rec.gaps(sensor), int(seq.max()))
+            fit = fit_rate_brackets(read_ns, latest, cut, excess)
+            if fit is not None:
+                return fit
+    return fit_rate(t_ns, seq, timestamp_error_ns(sensor, flags))
+
+
 def runs_from_seq(seq: np.ndarray) -> np.ndarray:
     """[start, stop) index ranges of consecutive seq (step exactly 1), int64 (R, 2)."""
     n = int(seq.size)
@@ -195,14 +275,14 @@ def runs_from_seq(seq: np.ndarray) -> np.ndarray:
     return np.column_stack((starts, stops)).astype(np.int64)
 
 
-def _choose_rate(sensor: SensorInfo, t_ns: np.ndarray, seq: np.ndarray, flags: np.ndarray,
-                 rate_hz: float | None, notes: list[str]) -> tuple[float, str]:
+def _choose_rate(rec: Recording, sensor: SensorInfo, t_ns: np.ndarray, seq: np.ndarray,
+                 flags: np.ndarray, rate_hz: float | None, notes: list[str]) -> tuple[float, str]:
     if rate_hz is not None:
         return float(rate_hz), "option"
     # τ0 from the measured rate only where the record resolves the chip's clock error; an
     # unresolved measurement would be a confident wrong τ0.
     n = min(int(t_ns.size), RATE_FIT_SAMPLES)
-    fit = fit_rate(t_ns[:n], seq[:n], timestamp_error_ns(sensor, flags[:n]))
+    fit = measure_rate(rec, sensor, t_ns[:n], seq[:n], flags[:n])
     if fit is None:
         notes.append("rate could not be measured from the timestamps; using the nominal ODR")
         return sensor.odr_hz, "nominal"
@@ -250,7 +330,7 @@ def from_recording(rec: Recording, sensor: int | str | SensorInfo, *,
     if seq.size < min_samples:
         raise SeriesError(f"{label} has {seq.size} samples; too few for this analysis")
     notes: list[str] = []
-    rate, source = _choose_rate(s, t_ns, seq, flags, rate_hz, notes)
+    rate, source = _choose_rate(rec, s, t_ns, seq, flags, rate_hz, notes)
     del t_ns, flags
     if seq.size > 1 and not np.all(seq[1:] > seq[:-1]):
         useq, idx = np.unique(seq, return_index=True)
