@@ -20,6 +20,7 @@
 #include "imlog_reader.h"
 #include "outpath.h"
 #include "recorder.h"
+#include "tmpdir.h"
 
 #define T0 1000000000000LL /* an arbitrary CLOCK_MONOTONIC start */
 #define FILE_ID 0x1122334455667788ULL
@@ -27,32 +28,14 @@
 
 static const struct rec_opts sync_opts = { .no_thread = true };
 
-struct tmp {
-	char dir[64];
-	char path[PATH_MAX];
-};
-
 static int setup(void **state)
 {
-	struct tmp *t = calloc(1, sizeof(*t));
-
-	strcpy(t->dir, "/tmp/imulog-test-XXXXXX");
-	assert_non_null(mkdtemp(t->dir));
-	snprintf(t->path, sizeof(t->path), "%s/rec.imlog", t->dir);
-	*state = t;
-	return 0;
+	return tmpdir_setup(state, "rec.imlog");
 }
 
 static int teardown(void **state)
 {
-	struct tmp *t = *state;
-	char cmd[PATH_MAX + 16];
-
-	snprintf(cmd, sizeof(cmd), "rm -rf '%s'", t->dir);
-	if (system(cmd) != 0)
-		fprintf(stderr, "cleanup of %s failed\n", t->dir);
-	free(t);
-	return 0;
+	return tmpdir_teardown(state);
 }
 
 static void make_sensors(struct rec_sensor s[2])
