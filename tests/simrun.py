@@ -9,6 +9,7 @@ import json
 import os
 import subprocess
 import sys
+import time
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -34,6 +35,22 @@ def run(cmd: Sequence[str | os.PathLike[str]], timeout: float = 120.0) -> Run:
         [str(c) for c in cmd], capture_output=True, text=True, timeout=timeout, check=False
     )
     return Run(proc.returncode, proc.stdout, proc.stderr)
+
+
+def run_signalled(cmd: Sequence[str | os.PathLike[str]], signals: Sequence[tuple[float, int]],
+                  timeout: float = 30.0) -> Run:
+    """Start a command, send it each (delay s, signal) in turn, wait for it to end; the
+    process is killed if it outlives the timeout (or the test fails meanwhile)."""
+    proc = subprocess.Popen([str(c) for c in cmd], stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True)
+    try:
+        for delay, sig in signals:
+            time.sleep(delay)
+            proc.send_signal(sig)
+        out, err = proc.communicate(timeout=timeout)
+    finally:
+        proc.kill()
+    return Run(proc.returncode, out, err)
 
 
 def imulog(*args: str | os.PathLike[str]) -> Run:

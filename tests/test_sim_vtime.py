@@ -17,7 +17,7 @@ import time
 from pathlib import Path
 
 import pytest
-from simrun import IMULOGD, IMUSIM, imulog_json
+from simrun import IMULOGD, IMUSIM, imulog_json, run_signalled
 
 DEFAULT_PPM = {"FXAS21002C": 2000.0, "MMA8451Q": -1000.0}
 
@@ -120,16 +120,9 @@ def test_epoch_is_fixed_and_configurable(tmp_path: Path) -> None:
 def test_sigterm_in_real_time_stops_a_virtual_run(tmp_path: Path) -> None:
     """The daemon's signalfd is a real fd: a real SIGTERM stops it, whatever virtual time says."""
     out = tmp_path / "t.imlog"
-    proc = subprocess.Popen(
-        [str(IMUSIM), "--virtual-time", "--", str(IMULOGD), "--rate", "100", "--out", str(out)],
-        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    try:
-        time.sleep(1.0)
-        proc.send_signal(signal.SIGTERM)
-        _, err = proc.communicate(timeout=30)
-    finally:
-        proc.kill()
-    assert proc.returncode == 0, err
+    r = run_signalled([IMUSIM, "--virtual-time", "--", IMULOGD, "--rate", "100", "--out", out],
+                      [(1.0, signal.SIGTERM)])
+    assert r.returncode == 0, r.stderr
     doc = imulog_json("info", out)
     assert doc["duration_s"] > 10  # a second of wall time is far more virtual time
     for s in doc["sensors"]:

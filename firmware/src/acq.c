@@ -144,6 +144,40 @@ int64_t acq_deadline(const struct acq_loop *l)
 	return d;
 }
 
+/* Continue in the next segment (rotate.h): an EVENT ROTATE naming it in the old file, then the
+ * recorder's END records and the new header. A new file that cannot be created is a warning. */
+static int rotate(struct acq_loop *l, int64_t now)
+{
+	const struct acq_params *p = l->p;
+	struct rec_end ends[ACQ_MAX_SENSORS];
+	char next[PATH_MAX], text[64];
+	const char *base;
+	int err, why;
+
+	err = rotate_segment_path(p->rot->first, p->rot->index + 1, next, sizeof(next));
+	if (err < 0)
+		return err; /* (rotate_init checked that the names fit) */
+	base = strrchr(next, '/');
+	base = base ? base + 1 : next;
+	snprintf(text, sizeof(text), "to %.60s", base);
+	err = rec_event(p->rec, REC_SENSOR_NONE, REC_EVENT_ROTATE, now, text);
+	if (err < 0)
+		return err;
+	acq_ends(p, ends);
+	err = rotate_now(p->rot, p->rec, ends, now, &why);
+	if (err < 0)
+		return err;
+	if (why && !p->rot->warned) {
+		log_msg("warning: cannot start segment %s: %s; recording goes on in %s (next try in "
+			"%lld s)", next, strerror(-why), p->rot->current,
+			(long long)(ROTATE_RETRY_NS / NS_PER_SEC));
+		p->rot->warned = true;
+	} else if (!why && !p->quiet) {
+		log_msg("segment %u: %s", p->rot->index, p->rot->current);
+	}
+	return 0;
+}
+
 int acq_tail(struct acq_loop *l, int64_t now)
 {
 	const struct acq_params *p = l->p;
@@ -177,13 +211,29 @@ int acq_tail(struct acq_loop *l, int64_t now)
 		if (l->next_status_ns <= now)
 			l->next_status_ns = now + p->status_interval_ns;
 	}
-	if (acq_check_signal(p->sigfd, &out->stop_reason) > 0)
-		l->stop = true;
-	else if (p->duration_ns > 0 && now - l->start_ns >= p->duration_ns) {
+	for (int sig; (sig = acq_check_signal(p->sigfd, &out->stop_reason)) > 0;) {
+		if (sig == SIGHUP && p->rot)
+			p->rot->requested = true;
+		else if (sig != SIGHUP)
+			l->stop = true;
+	}
+	if (!l->stop && p->duration_ns > 0 && now - l->start_ns >= p->duration_ns) {
 		out->stop_reason = REC_STOP_DURATION;
 		l->stop = true;
 	}
+	if (!l->stop && p->rot && rotate_due(p->rot, p->rec, now))
+		return rotate(l, now);
 	return 0;
+}
+
+void acq_ends(const struct acq_params *p, struct rec_end *ends)
+{
+	for (unsigned int i = 0; i < p->n_sensors; i++) {
+		const struct acct_counters *c = &p->sensors[i].a.cnt;
+
+		ends[i] = (struct rec_end){ .recorded = c->recorded, .lost = c->lost,
+					    .read_errors = c->read_errors, .retries = c->retries };
+	}
 }
 
 int acq_end(struct acq_loop *l, int err)
@@ -208,8 +258,9 @@ int acq_check_signal(int sigfd, uint16_t *stop_reason)
 		return (errno == EAGAIN || errno == EINTR) ? 0 : -errno;
 	if (n != (ssize_t)sizeof(si))
 		return 0;
-	*stop_reason = si.ssi_signo == SIGINT ? REC_STOP_SIGINT : REC_STOP_SIGTERM;
-	return 1;
+	if (si.ssi_signo == SIGINT || si.ssi_signo == SIGTERM)
+		*stop_reason = si.ssi_signo == SIGINT ? REC_STOP_SIGINT : REC_STOP_SIGTERM;
+	return (int)si.ssi_signo;
 }
 
 int acq_xfer(struct acq_loop *l, struct acq_sensor *s, acq_xfer_fn fn, void *arg, int64_t *t0,

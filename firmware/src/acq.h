@@ -23,6 +23,7 @@
 #include "chips.h"
 #include "gpio.h"
 #include "recorder.h"
+#include "rotate.h"
 
 enum acq_mode {
 	ACQ_MODE_TIMER = 0, /* poll STATUS+XYZ at 2 x ODR, keep frames with ZYXDR */
@@ -59,8 +60,9 @@ struct acq_params {
 	unsigned int fifo_watermark; /* fifo mode: samples per drain */
 	int64_t duration_ns;       /* 0: until a signal */
 	int64_t status_interval_ns; /* 0: no status line */
-	int sigfd;                 /* non-blocking signalfd for SIGINT/SIGTERM */
+	int sigfd;                 /* non-blocking signalfd for SIGINT/SIGTERM (stop), SIGHUP (rotate) */
 	struct rec *rec;
+	struct rotate *rot;        /* segment rules, or NULL: one file */
 	const char *bus_path;      /* for messages */
 	bool quiet;
 	struct acq_sensor *sensors;
@@ -129,7 +131,10 @@ int acq_finish_lost(struct acq_loop *l, int err);
 
 /* Poll the non-blocking signalfd: 1 and *stop_reason (REC_STOP_SIGINT/SIGTERM) if a signal
  * arrived, 0 if none, or a negative errno. */
+/* The next pending signal: 0 if none, else its number; SIGINT/SIGTERM also set *stop_reason. */
 int acq_check_signal(int sigfd, uint16_t *stop_reason);
+/* The per-sensor totals so far, for END records (n = p->n_sensors entries). */
+void acq_ends(const struct acq_params *p, struct rec_end *ends);
 
 /* One transfer (fn calls one driver op) with one immediate retry on a transfer error. *t0, *t1:
  * CLOCK_MONOTONIC around the attempt that succeeded (or the last one). Returns 0 (*retried says

@@ -7,7 +7,6 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
-#include <sys/random.h>
 #include <sys/signalfd.h>
 #include <unistd.h>
 
@@ -20,6 +19,7 @@
 #include "log.h"
 #include "outpath.h"
 #include "recorder.h"
+#include "rotate.h"
 #include "selftest.h"
 #include "sysops.h"
 #include "timeutil.h"
@@ -86,11 +86,11 @@ static int64_t frame_read_ns(const struct xport *xp, uint8_t addr, uint8_t reg /
 
 static uint64_t random_id(void)
 {
-	uint64_t id = 0;
+	uint64_t id;
+	int err = rotate_file_id(&id);
 
-	while (getrandom(&id, sizeof(id), 0) != (ssize_t)sizeof(id))
-		if (errno != EINTR)
-			die_errno(EXIT_INTERNAL, -errno, "getrandom");
+	if (err < 0)
+		die_errno(EXIT_INTERNAL, err, "getrandom");
 	return id;
 }
 
@@ -128,7 +128,7 @@ int main(int argc, char **argv)
 	if (cfg.action == CLI_SELF_TEST)
 		return selftest_main(&cfg);
 
-	/* 2. SIGINT/SIGTERM become readable events on a signalfd, polled by the loop (no handler,
+	/* 2. SIGINT/SIGTERM/SIGHUP become readable events on a signalfd, polled by the loop (no handler,
 	 *    no global flag). Blocked before anything else so a stop request is never lost. */
 	/* A shell starts background jobs with SIGINT ignored, and an ignored signal is discarded
 	 * rather than queued: restore the default disposition first (blocked, it never runs). */
@@ -138,11 +138,13 @@ int main(int argc, char **argv)
 	 * e.g. `imulogd ... | head -1`), a hang-up of the terminal, a stray SIGUSR1. Ignored: the
 	 * recording goes on (write errors on stdout are then plain errors, not fatal). */
 	signal(SIGPIPE, SIG_IGN);
-	signal(SIGHUP, SIG_IGN);
 	signal(SIGUSR1, SIG_IGN);
+	/* SIGHUP asks for a new segment (rotate.h; systemd's ExecReload). */
+	signal(SIGHUP, SIG_DFL);
 	sigemptyset(&sigs);
 	sigaddset(&sigs, SIGINT);
 	sigaddset(&sigs, SIGTERM);
+	sigaddset(&sigs, SIGHUP);
 	if (sigprocmask(SIG_BLOCK, &sigs, NULL) < 0)
 		die_errno(EXIT_INTERNAL, -errno, "sigprocmask");
 	sigfd = signalfd(-1, &sigs, SFD_NONBLOCK | SFD_CLOEXEC);
@@ -247,12 +249,17 @@ int main(int argc, char **argv)
 		    cfg.out);
 	printf("recording to %s\n", path);
 	fflush(stdout);
+	struct rotate rot;
+
+	if (rotate_init(&rot, path, cfg.rotate_bytes, cfg.rotate_interval_ns, time_mono_ns()) < 0)
+		die(EXIT_OUTPUT, "output path %s is too long to name its segments", path);
 
 	/* 6. Record until the duration, a signal, or a fatal error. */
 	ap = (struct acq_params){ .mode = cfg.mode, .rate_hz = cfg.rate_hz, .fifo_watermark = wm,
 				  .duration_ns = cfg.duration_ns,
 				  .status_interval_ns = cfg.status_interval_ns, .sigfd = sigfd,
-				  .rec = rec, .bus_path = cfg.bus_path, .quiet = cfg.quiet,
+				  .rec = rec, .rot = &rot, .bus_path = cfg.bus_path,
+				  .quiet = cfg.quiet,
 				  .sensors = acq, .n_sensors = n };
 	if (!cfg.quiet) {
 		char how[64] = "";
@@ -267,11 +274,7 @@ int main(int argc, char **argv)
 	rerr = acq_run(&ap, &out);
 
 	/* 7. Close: flush, END records, fsync, close (after a write error: just close). */
-	for (unsigned int i = 0; i < n; i++)
-		ends[i] = (struct rec_end){ .recorded = acq[i].a.cnt.recorded,
-					    .lost = acq[i].a.cnt.lost,
-					    .read_errors = acq[i].a.cnt.read_errors,
-					    .retries = acq[i].a.cnt.retries };
+	acq_ends(&ap, ends);
 	err = rec_close(rec, ends, out.stop_reason, time_mono_ns());
 	if (!rerr)
 		rerr = err;
@@ -286,7 +289,7 @@ int main(int argc, char **argv)
 
 	if (rerr < 0) {
 		log_msg("write to %s failed: %s; recording stopped (the file keeps what was written)",
-			path, strerror(-rerr));
+			rot.current, strerror(-rerr));
 		return EXIT_IO;
 	}
 	for (unsigned int i = 0; i < n && !cfg.quiet; i++) {

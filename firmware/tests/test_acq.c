@@ -351,6 +351,7 @@ static void sigs_open(struct sigs *g)
 	sigemptyset(&m);
 	sigaddset(&m, SIGINT);
 	sigaddset(&m, SIGTERM);
+	sigaddset(&m, SIGHUP);
 	assert_int_equal(sigprocmask(SIG_BLOCK, &m, &g->old), 0);
 	g->fd = signalfd(-1, &m, SFD_NONBLOCK | SFD_CLOEXEC);
 	assert_true(g->fd >= 0);
@@ -533,12 +534,16 @@ static void test_check_signal(void **state)
 	assert_int_equal(acq_check_signal(g.fd, &reason), 0);
 	assert_int_equal(reason, 0xFFFF);
 	assert_int_equal(raise(SIGINT), 0); /* blocked: pending, readable on the signalfd */
-	assert_int_equal(acq_check_signal(g.fd, &reason), 1);
+	assert_int_equal(acq_check_signal(g.fd, &reason), SIGINT);
 	assert_int_equal(reason, REC_STOP_SIGINT);
 	assert_int_equal(acq_check_signal(g.fd, &reason), 0);
 	assert_int_equal(raise(SIGTERM), 0);
-	assert_int_equal(acq_check_signal(g.fd, &reason), 1);
+	assert_int_equal(acq_check_signal(g.fd, &reason), SIGTERM);
 	assert_int_equal(reason, REC_STOP_SIGTERM);
+	reason = 0xFFFF;
+	assert_int_equal(raise(SIGHUP), 0); /* a rotation request: no stop reason */
+	assert_int_equal(acq_check_signal(g.fd, &reason), SIGHUP);
+	assert_int_equal(reason, 0xFFFF);
 	sigs_close(&g);
 	assert_int_equal(acq_check_signal(-1, &reason), -EBADF);
 }

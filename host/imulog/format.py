@@ -102,7 +102,7 @@ STOP_REASONS = {
     2: "SIGTERM",
     3: "io_error",
     4: "chip_error",
-    5: "ROTATED",
+    5: "rotated",
 }
 
 #: END stop reason of a segment followed by the next one (format.md §3.4).

@@ -101,7 +101,7 @@ def test_drains_and_gap_flags():
     g = r.gaps(0)
     assert g["flags"].tolist() == [F.GAP_FLAG_ESTIMATED]
     assert F.code_name(F.GAP_REASONS, g["reason"][0]) == "UNPLUG"
-    assert F.STOP_REASONS[F.STOP_ROTATED] == "ROTATED"
+    assert F.STOP_REASONS[F.STOP_ROTATED] == "rotated"
     assert [F.EVENT_CODES[c] for c in (6, 7, 8)] == ["CHIP_LOST", "ROTATE", "STATUS"]
 
 
