@@ -119,10 +119,8 @@ def test_text_output_says_late_not_missing(tmp_path: Path) -> None:
 def test_fifo_rate_comes_from_the_drain_reads_and_covers_the_truth(
         tmp_path: Path, seed: int, ppm: tuple[int, int], wired: bool) -> None:
     """FIFO mode under stalls: the rate fitted to the DRAIN reads (each a one-period bracket on
-    the sample clock) has a bound that covers the true clock error; below 1 ppm in 60 s when
-    the drains are dithered timer reads (their phases cover the period), a few ppm when
-    watermark edges trigger them (they come at one phase: only the stalls move it); every seq
-    gap is a GAP."""
+    the sample clock; with an INT line, the watermark edges inside those brackets) has a bound
+    that covers the true clock error and is below 1 ppm in 60 s; every seq gap is a GAP."""
     scenario = (f"[gyro]\nodr_error_ppm = {ppm[0]}\n[accel]\nodr_error_ppm = {ppm[1]}\n"
                 + (GPIO if wired else "") + _stalls(seed))
     mode = ("--mode", "fifo", *(INT_ARGS if wired else ()))
@@ -130,12 +128,13 @@ def test_fifo_rate_comes_from_the_drain_reads_and_covers_the_truth(
     doc = imulog_json("jitter", path)
     for s in doc["sensors"]:
         true_ppm = _true_ppm(truth, s["chip"])
-        assert s["rate_method"] == "drain", s
+        assert s["rate_method"] == ("edge" if wired else "drain"), s
         assert abs(s["rate_error_ppm"] - true_ppm) <= s["rate_uncertainty_ppm"], (true_ppm, s)
-        assert s["rate_uncertainty_ppm"] <= (5.0 if wired else 1.0), s
+        print(s["chip"], wired, true_ppm, s["rate_error_ppm"], s["rate_uncertainty_ppm"])
+        assert s["rate_uncertainty_ppm"] <= 1.0, s
         assert s["unexplained_seq_gaps"] == 0
     text = imulog("jitter", path).stdout
-    assert "rate fit: FIFO drain reads" in text
+    assert ("rate fit: FIFO watermark edges" if wired else "rate fit: FIFO drain reads") in text
 
 
 def test_drain_fit_is_not_fooled_by_the_reconstructed_stamps(tmp_path: Path) -> None:
@@ -171,7 +170,7 @@ def test_drain_fit_is_not_fooled_by_the_reconstructed_stamps(tmp_path: Path) -> 
     drains["seq_first"][2000:] += 7
     drains["flags"][100] = 1  # OVERFLOW: its fifo_count says nothing of the newest sample
     drains["fifo_count"][100] = 3
-    start, lt, cut, excess = drain_brackets(drains, gap)
+    start, lt, cut, excess, _ = drain_brackets(drains, gap)
     assert start.size == reads.size - 1 and cut.sum() == 1
     assert excess.max() >= 299_000 and np.count_nonzero(excess > 1000) == 1
     fit = fit_rate_brackets(start, lt, cut, excess)

@@ -79,6 +79,9 @@ def print_jitter(r: dict[str, Any]) -> None:
         elif s["rate_method"] == "drain":
             print(f"  rate fit: FIFO drain reads (each a one-period bracket on the sample "
                   f"clock), {s['rate_segments']} segment(s)")
+        elif s["rate_method"] == "edge":
+            print(f"  rate fit: FIFO watermark edges (least squares, inside the drain reads' "
+                  f"brackets), {s['rate_segments']} segment(s)")
         elif s["rate_method"] == "lsq":
             print(f"  rate fit: least squares, one offset per run of consecutive seq "
                   f"({s['rate_segments']} runs)")

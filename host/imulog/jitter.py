@@ -36,7 +36,7 @@ class IntervalStats:
 class RateFit:
     """Sample period fitted to the timestamps, with how far it can be trusted.
 
-    Three methods (``method``; ``"drain"``: :func:`fit_rate_brackets`):
+    Three methods (``method``; ``"drain"`` and ``"edge"``: :func:`fit_rate_brackets`):
 
     ``"envelope"`` (timer-polling timestamps, ``timestamp_error_ns`` > 0)
         A read returns the chip's latest sample, so a stamp is the sample's true instant plus
@@ -114,10 +114,11 @@ class RateFit:
     def uncertainty_ppm(self) -> float:
         """What the rate can be trusted to, ppm.
 
-        ``"envelope"``, ``"drain"``: the bound itself (not a statistical spread).
+        ``"envelope"``, ``"drain"``: the bound itself (not a statistical spread); ``"edge"``:
+        max(3 standard errors, the largest residual's worst case), inside the drain bound.
         ``"lsq"``: the larger of 3 standard errors and the resolution.
         """
-        if self.method in ("envelope", "drain"):
+        if self.method in ("envelope", "drain", "edge"):
             return self.resolution_ppm
         return max(3.0 * self.stderr_ppm, self.resolution_ppm)
 
@@ -144,7 +145,7 @@ class JitterResult:
         Whether |rate_error_ppm| exceeds ``rate_uncertainty_ppm``; False means the record cannot
         tell the clock error from zero (too short, or timestamps too coarse).
     rate_method : str or None
-        :attr:`RateFit.method`: ``"envelope"``, ``"drain"`` or ``"lsq"``.
+        :attr:`RateFit.method`: ``"envelope"``, ``"drain"``, ``"edge"`` or ``"lsq"``.
     rate_segments, rate_bridged_gaps, rate_recounted_samples : int or None
         See :class:`RateFit` (``segments``, ``bridged_gaps``, ``recounted_samples``).
     interval_s : IntervalStats
@@ -626,9 +627,33 @@ def _bracket_solve(ys: np.ndarray, ye: np.ndarray, k: np.ndarray, cut: np.ndarra
     return None
 
 
+def _lsq_segments(y: np.ndarray, k: np.ndarray,
+                  seg: np.ndarray) -> tuple[float, float, float] | None:
+    """Least-squares period (ns) through (k, y) with one offset per segment id ``seg``, what it
+    can be trusted to, max(3 standard errors, δ·Σ|x|/Σx²) with δ the largest residual (the
+    worst case if every point were off by δ), and its standard error (ns). None without two
+    degrees of freedom."""
+    nseg = int(seg.max()) + 1
+    size = np.bincount(seg, minlength=nseg).astype(np.float64)
+    x = k - (np.bincount(seg, k, nseg) / size)[seg]
+    yy = y - (np.bincount(seg, y, nseg) / size)[seg]
+    sxx = float(np.dot(x, x))
+    dof = int(y.size) - nseg - 1
+    if sxx == 0.0 or dof < 2:
+        return None
+    period = float(np.dot(x, yy)) / sxx
+    resid = yy - period * x
+    stderr = float(np.sqrt(np.dot(resid, resid) / dof / sxx))
+    bound = float(np.abs(resid).max()) * float(np.abs(x).sum()) / sxx
+    return period, max(3.0 * stderr, bound), stderr
+
+
 def fit_rate_brackets(read_ns: np.ndarray, latest: np.ndarray, cut: np.ndarray | None = None,
-                      excess_ns: np.ndarray | None = None) -> RateFit | None:
-    """Fit the sample period to FIFO drain reads (``method="drain"``; docs/analysis.md §1).
+                      excess_ns: np.ndarray | None = None,
+                      edges: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
+                      ) -> RateFit | None:
+    """Fit the sample period to FIFO drain reads (``method="drain"``, or ``"edge"`` when the
+    watermark edges give the narrower bound; docs/analysis.md §1).
 
     A FIFO burst read that starts at ``read_ns`` finds the chip's samples up to ``latest``
     (the seq of the newest sample in the FIFO: ``seq_first + fifo_count − 1`` of a DRAIN record
@@ -658,6 +683,15 @@ def fit_rate_brackets(read_ns: np.ndarray, latest: np.ndarray, cut: np.ndarray |
         GAP, a re-initialised chip): the segments on either side get their own offset.
     excess_ns : ndarray, shape (D,), optional
         How much longer than a typical read of its length each read took, ns (≥ 0; default 0).
+    edges : (t_ns, seq, segment) arrays, optional
+        Watermark edges (kernel timestamps, ns) and the seq of the sample whose arrival raised
+        each (``seq_first + watermark − 1``), with their segment numbers (0, 1, … as ``cut``
+        makes them). Edge-driven reads come at one phase after each sample, so the brackets
+        alone leave a wide interval; the edges time the samples themselves (plus the interrupt
+        latency). Their least-squares period (one offset per segment; trusted to
+        max(3 standard errors, the largest residual spread over the fit)) is used when it is
+        narrower and lies inside the brackets' interval (the brackets are hard limits: an edge
+        fit outside them is not believed).
 
     Returns
     -------
@@ -692,12 +726,29 @@ def fit_rate_brackets(read_ns: np.ndarray, latest: np.ndarray, cut: np.ndarray |
         if iv1 is not None and iv2 is not None and max(iv1[0], iv2[0]) > min(iv1[1], iv2[1]):
             iv = (min(iv1[0], iv2[0], iv[0]), max(iv1[1], iv2[1], iv[1]))
     period, bound = 0.5 * (iv[0] + iv[1]), 0.5 * (iv[1] - iv[0])
+    method, edge_stderr = "drain", 0.0
+    if edges is not None and np.asarray(edges[0]).size >= 4:
+        te, ke, se = (np.asarray(e) for e in edges)
+        ty, tk = (te - te[0]).astype(np.float64), (ke - ke[0]).astype(np.float64)
+        ts = np.unique(se, return_inverse=True)[1].astype(np.int64)
+        ef = _lsq_segments(ty, tk, ts)
+        if ef is not None:
+            # an edge given the wrong sample (a FIFO that held more than the watermark when
+            # the line rose) is off by whole periods: left out by a quarter-period gate
+            r = ty - ef[0] * tk
+            r -= (np.bincount(ts, r) / np.bincount(ts))[ts]
+            ok = np.abs(r - np.median(r)) < 0.25 * period
+            ef = _lsq_segments(ty[ok], tk[ok], np.unique(ts[ok], return_inverse=True)[1]
+                               .astype(np.int64)) if ok.sum() >= 4 else None
+        if ef is not None and ef[1] < bound and iv[0] <= ef[0] - ef[1] and ef[0] + ef[1] <= iv[1]:
+            period, bound, edge_stderr = ef
+            method = "edge"
     u = ys - period * k
     u -= np.repeat(np.minimum.reduceat(u, starts), stops - starts)
     a0, a1 = int(starts[a]), int(stops[a])
-    stderr = _slope_stderr(k[a0:a1], u[a0:a1])
+    stderr = _slope_stderr(k[a0:a1], u[a0:a1]) if method == "drain" else edge_stderr
     return RateFit(rate_hz=1e9 / period, stderr_ppm=stderr / period * 1e6,
-                   resolution_ppm=bound / period * 1e6, runs=int(starts.size), method="drain",
+                   resolution_ppm=bound / period * 1e6, runs=int(starts.size), method=method,
                    segments=int(starts.size))
 
 

@@ -192,36 +192,23 @@ FIFO_DEPTH = 32
 
 def drain_brackets(drains: np.ndarray, gaps: np.ndarray | None = None,
                    max_seq: int | None = None
-                   ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+                   ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """The one-period brackets that a FIFO recording's DRAIN records measure (format.md §3.6).
 
-    Returns ``(read_ns, latest, cut, excess_ns)`` for :func:`imulog.jitter.fit_rate_brackets`:
+    Returns ``(read_ns, latest, cut, excess_ns, kept)`` for :func:`imulog.jitter.fit_rate_brackets`:
     each kept drain's ``t_read_start_ns`` (int64, ns); the unwrapped seq of the newest sample
     then in the FIFO (``seq_first + fifo_count − 1``, plus the counts of GAPs inside that span:
     samples lost while the FIFO was full are numbered after the ones it held); True between two
     drains whose sample count apart is an estimate (an ``ESTIMATED`` GAP between them); how
-    much longer than the median read of as many samples each read took (float64, ns, ≥ 0).
+    much longer than the median read of as many samples each read took (float64, ns, ≥ 0); the
+    kept drains' indices in ``drains``.
     Left out: drains that overflowed or found the FIFO full (the newest sample produced was not
     in it), empty ones, and with ``max_seq`` those whose newest sample lies past it.
     """
     seq_first = drains["seq_first"].astype(np.int64)
     _unwrap_inplace(seq_first)
     count = drains["fifo_count"].astype(np.int64)
-    latest = seq_first + count - 1
-    g_seq = g_cnt = None
-    if gaps is not None and len(gaps):
-        g_seq = gaps["seq_first"].astype(np.int64)
-        _unwrap_inplace(g_seq)
-        order = np.argsort(g_seq, kind="stable")
-        g_seq = g_seq[order]
-        g_cnt = np.concatenate(([0], np.cumsum(gaps["count"].astype(np.int64)[order])))
-        # A gap inside a drain's FIFO content (samples lost while it was full, numbered after
-        # the ones it held) puts the newest sample that many seqs further on.
-        before = g_cnt[np.searchsorted(g_seq, seq_first, side="right")]
-        x = latest
-        for _ in range(3):
-            x = latest + g_cnt[np.searchsorted(g_seq, x, side="right")] - before
-        latest = x
+    latest = _with_gaps(seq_first + count - 1, seq_first, gaps)
     keep = ((drains["flags"] & 1) == 0) & (count >= 1) & (count < FIFO_DEPTH)
     if max_seq is not None:
         keep &= latest <= max_seq
@@ -234,14 +221,57 @@ def drain_brackets(drains: np.ndarray, gaps: np.ndarray | None = None,
     excess = np.maximum(dur - typical[n], 0.0)
     latest = latest[keep]
     cut = np.zeros(max(int(latest.size) - 1, 0), dtype=bool)
-    if g_seq is not None and latest.size >= 2:
+    if gaps is not None and len(gaps) and latest.size >= 2:
         est = gaps["seq_first"].astype(np.int64)
         _unwrap_inplace(est)
         est = est[(gaps["flags"] & F.GAP_FLAG_ESTIMATED) != 0]
         i = np.searchsorted(latest, est, side="left") - 1  # latest[i] < gap <= latest[i + 1]
         i = i[(i >= 0) & (i < cut.size)]
         cut[i] = True
-    return read_ns, latest, cut, excess
+    return read_ns, latest, cut, excess, np.flatnonzero(keep)
+
+
+def drain_edges(drains: np.ndarray, watermark: int, gaps: np.ndarray | None,
+                cut: np.ndarray, kept: np.ndarray
+                ) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
+    """The watermark edges of a FIFO recording (for :func:`imulog.jitter.fit_rate_brackets`):
+    ``(t_edge_ns, seq, segment)`` of each kept drain with the ``EDGE`` flag whose FIFO held at
+    least the watermark and whose edge came after the previous drain's read ended (so the edge
+    was raised by sample ``seq_first + watermark − 1``, counting GAPs inside that span);
+    segments as ``cut`` separates the kept drains (``kept``: their indices in ``drains``).
+    None when there are fewer than four."""
+    if watermark < 1 or kept.size < 2:
+        return None
+    d = drains[kept]
+    t_edge = d["t_edge_ns"].astype(np.int64)
+    prev_end = np.concatenate(([np.iinfo(np.int64).min],
+                               drains["t_read_end_ns"].astype(np.int64)[kept[1:] - 1]))
+    ok = (((d["flags"] & 2) != 0) & (d["fifo_count"].astype(np.int64) >= watermark)
+          & (t_edge > prev_end) & (t_edge <= d["t_read_start_ns"].astype(np.int64)))
+    if int(ok.sum()) < 4:
+        return None
+    seq_first = drains["seq_first"].astype(np.int64)
+    _unwrap_inplace(seq_first)
+    seq = _with_gaps(seq_first[kept] + watermark - 1, seq_first[kept], gaps)
+    seg = np.concatenate(([0], np.cumsum(cut)))
+    return t_edge[ok], seq[ok], seg[ok]
+
+
+def _with_gaps(pos: np.ndarray, seq_first: np.ndarray, gaps: np.ndarray | None) -> np.ndarray:
+    """pos (``seq_first + i``) moved on by the counts of GAPs between seq_first and it: samples
+    lost while a FIFO was full are numbered after the ones it held."""
+    if gaps is None or not len(gaps):
+        return pos
+    g_seq = gaps["seq_first"].astype(np.int64)
+    _unwrap_inplace(g_seq)
+    order = np.argsort(g_seq, kind="stable")
+    g_seq = g_seq[order]
+    g_cnt = np.concatenate(([0], np.cumsum(gaps["count"].astype(np.int64)[order])))
+    before = g_cnt[np.searchsorted(g_seq, seq_first, side="right")]
+    x = pos
+    for _ in range(3):
+        x = pos + g_cnt[np.searchsorted(g_seq, x, side="right")] - before
+    return x
 
 
 def measure_rate(rec: Recording, sensor: SensorInfo, t_ns: np.ndarray, seq: np.ndarray,
@@ -249,16 +279,18 @@ def measure_rate(rec: Recording, sensor: SensorInfo, t_ns: np.ndarray, seq: np.n
     """The sample rate as the record measures it (docs/analysis.md §1).
 
     A FIFO recording with DRAIN records: :func:`imulog.jitter.fit_rate_brackets` of its drain
-    reads up to the last of these samples (the samples' stamps are reconstructed from the same
-    reads). Otherwise :func:`imulog.jitter.fit_rate` of the stamps, with the structure
+    reads (and watermark edges, :func:`drain_edges`) up to the last of these samples (the
+    samples' stamps are reconstructed from the same reads). Otherwise
+    :func:`imulog.jitter.fit_rate` of the stamps, with the structure
     :func:`timestamp_error_ns` tells. None when neither fits.
     """
     if sensor.acq_mode == F.ACQ_FIFO and seq.size:
         drains = rec.drains(sensor)
         if len(drains) >= 3:
-            read_ns, latest, cut, excess = drain_brackets(
-                drains, gaps if gaps is not None else rec.gaps(sensor), int(seq.max()))
-            fit = fit_rate_brackets(read_ns, latest, cut, excess)
+            g = gaps if gaps is not None else rec.gaps(sensor)
+            read_ns, latest, cut, excess, kept = drain_brackets(drains, g, int(seq.max()))
+            edges = drain_edges(drains, sensor.fifo_watermark, g, cut, kept)
+            fit = fit_rate_brackets(read_ns, latest, cut, excess, edges)
             if fit is not None:
                 return fit
     return fit_rate(t_ns, seq, timestamp_error_ns(sensor, flags))
