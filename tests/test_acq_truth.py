@@ -91,7 +91,7 @@ class Acquired:
 
 
 def acquire(tmp: Path, m: Mode, rate: int, duration_s: float, faults: str = "",
-            timeout_s: float = 300.0, globals_: str = "") -> Acquired:
+            timeout_s: float = 30.0, globals_: str = "") -> Acquired:
     """Record ``duration_s`` virtual seconds at ``rate`` Hz in mode ``m`` with the given
     ``[fault]`` sections (and global scenario keys); match the recording to the truth."""
     scen = tmp / "scene.ini"
@@ -101,7 +101,14 @@ def acquire(tmp: Path, m: Mode, rate: int, duration_s: float, faults: str = "",
            str(IMULOGD), "--mode", m.mode, *m.args, "--rate", str(rate), "--duration",
            f"{duration_s:g}", "--quiet", "--out", str(rec)]
     t = time.perf_counter()
-    proc = subprocess.run(cmd, capture_output=True, text=True, timeout=timeout_s, check=False)
+    try:
+        proc = subprocess.run(cmd, capture_output=True, text=True, timeout=timeout_s,
+                              check=False)
+    except subprocess.TimeoutExpired as e:
+        err = (e.stderr or b"").decode(errors="replace").strip().splitlines()[-3:]
+        pytest.fail(f"imulogd --mode {m.mode} {' '.join(m.args)}: {duration_s:g} s of virtual "
+                    f"time not done after {timeout_s:g} s of wall time (a wait without a "
+                    f"deadline blocks for real); last messages: {err}", pytrace=False)
     wall = time.perf_counter() - t
     assert proc.returncode == 0, f"{' '.join(cmd)}: exit {proc.returncode}: {proc.stderr}"
     match = tm.match_recording(rec, truth, bound_ns=m.fallback_bound_ns(rate))
@@ -198,16 +205,21 @@ def test_three_hours_at_800_hz_with_faults(firmware: Path, tmp_path: Path, m: Mo
         assert s.stats.frac_beyond_bound < 1e-3, info
 
 
-def _first_read_after(trace: Path, addr: int, t_s: float) -> float:
-    """Start time (s, simulator clock) of the first successful read transfer to ``addr`` at or
-    after ``t_s`` in an ``IMUSIM_TRACE`` file."""
+def _reads_after(trace: Path, addr: int, t_s: float) -> tuple[float, float]:
+    """Start times (s, simulator clock) of the first successful read transfer to ``addr`` at
+    or after ``t_s`` in an ``IMUSIM_TRACE`` file, and of the next transfer on the bus after it.
+    """
+    t_read = None
     with trace.open() as f:
         for line in f:
             w = line.split()
-            if (float(w[0]) >= t_s and int(w[1], 16) == addr and w[2] == "R"
-                    and "rc=ok" in w):
-                return float(w[0])
-    raise AssertionError(f"{trace}: no read of 0x{addr:02X} after {t_s} s")
+            t = float(w[0])
+            if t_read is None:
+                if t >= t_s and int(w[1], 16) == addr and w[2] == "R" and "rc=ok" in w:
+                    t_read = t
+            elif t > t_read:
+                return t_read, t
+    raise AssertionError(f"{trace}: no read of 0x{addr:02X} after {t_s} s, or none after it")
 
 
 EPOCH = "monotonic_start = 1000\n"
@@ -230,12 +242,12 @@ def test_stall_inside_a_transfer(firmware: Path, tmp_path: Path, m: Mode) -> Non
                     "--quiet", "--out", str(clean / "rec.imlog")],
                    env={**os.environ, "IMUSIM_TRACE": str(trace)}, capture_output=True, timeout=120,
                    check=True)
-    t_read = _first_read_after(trace, 0x21, 1003.0)
+    t_read, t_next = _reads_after(trace, 0x21, 1003.0)
     at = t_read - 1000.0 + 20e-6  # 20 µs into the transfer
     a = acquire(tmp_path, m, 800, 8.0, f"[fault]\ntype = stall\nat = {at:.6f}\nduration = 0.2\n",
                 globals_=EPOCH)
     (stall,) = a.truth["faults"]
-    # taken at the first call after `at`: the end of the transfer, not the next tick
-    assert 0 < stall["t_start_ns"] - round(t_read * 1e9) < 1_000_000, (stall, t_read)
+    # taken at the first call after `at`: at the end of that transfer, before the next one
+    assert round(t_read * 1e9) < stall["t_start_ns"] <= round(t_next * 1e9), (stall, t_read)
     for s in a.match.values():
         assert s.seq_identity_diff == 0 and s.holes_ok and s.identity_ok, s.describe()
