@@ -90,6 +90,26 @@ class Acquired:
     wall_s: float
 
 
+def _run_to_end(cmd: list[str], timeout_s: float, what: str) -> subprocess.CompletedProcess:
+    """Run ``cmd``; past ``timeout_s`` stop it with SIGTERM, which imusim forwards to the
+    daemon (a SIGKILL of imusim would leave the daemon running), and fail the test."""
+    with subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True) as p:
+        try:
+            out, err = p.communicate(timeout=timeout_s)
+        except subprocess.TimeoutExpired:
+            p.terminate()
+            try:
+                out, err = p.communicate(timeout=10)
+            except subprocess.TimeoutExpired:
+                p.kill()
+                out, err = p.communicate()
+            last = err.strip().splitlines()[-3:]
+            pytest.fail(f"{what} not done after {timeout_s:g} s of wall time (blocked, or "
+                        f"looping without letting virtual time pass); last messages: {last}",
+                        pytrace=False)
+    return subprocess.CompletedProcess(cmd, p.returncode, out, err)
+
+
 def acquire(tmp: Path, m: Mode, rate: int, duration_s: float, faults: str = "",
             timeout_s: float = 30.0, globals_: str = "") -> Acquired:
     """Record ``duration_s`` virtual seconds at ``rate`` Hz in mode ``m`` with the given
@@ -101,14 +121,8 @@ def acquire(tmp: Path, m: Mode, rate: int, duration_s: float, faults: str = "",
            str(IMULOGD), "--mode", m.mode, *m.args, "--rate", str(rate), "--duration",
            f"{duration_s:g}", "--quiet", "--out", str(rec)]
     t = time.perf_counter()
-    try:
-        proc = subprocess.run(cmd, capture_output=True, text=True, timeout=timeout_s,
-                              check=False)
-    except subprocess.TimeoutExpired as e:
-        err = (e.stderr or b"").decode(errors="replace").strip().splitlines()[-3:]
-        pytest.fail(f"imulogd --mode {m.mode} {' '.join(m.args)}: {duration_s:g} s of virtual "
-                    f"time not done after {timeout_s:g} s of wall time (a wait without a "
-                    f"deadline blocks for real); last messages: {err}", pytrace=False)
+    proc = _run_to_end(cmd, timeout_s, f"imulogd --mode {m.mode} {' '.join(m.args)}: "
+                       f"{duration_s:g} s of virtual time")
     wall = time.perf_counter() - t
     assert proc.returncode == 0, f"{' '.join(cmd)}: exit {proc.returncode}: {proc.stderr}"
     match = tm.match_recording(rec, truth, bound_ns=m.fallback_bound_ns(rate))
