@@ -57,8 +57,9 @@ bench: all
 	$(VENV)/bin/pip install -q -e 'host[benchmark]'
 	$(VENV)/bin/python bench/bench_adev.py --out $(OUT)/bench-adev.md
 	$(VENV)/bin/python bench/bench_analyze.py --out $(OUT)/bench-analyze.md
+	$(VENV)/bin/python bench/bench_acq.py --out $(OUT)/bench-acq.md
 	{ echo "# Benchmarks"; echo; echo "Written by \`make bench\`; each section names the command that produced it."; \
-	  echo; cat $(OUT)/bench-analyze.md; echo; cat $(OUT)/bench-adev.md; } > docs/bench.md
+	  echo; cat $(OUT)/bench-analyze.md; echo; cat $(OUT)/bench-adev.md; echo; cat $(OUT)/bench-acq.md; } > docs/bench.md
 	@echo "results: docs/bench.md"
 
 install: firmware
