@@ -315,10 +315,9 @@ def main() -> int:
         work = Path(a.work) if a.work else Path(tmp)
         work.mkdir(parents=True, exist_ok=True)
         res = measure(configs, a, work)
-    lines = report(configs, res, missing, a)
-    with open(a.out, "w", encoding="utf-8") as f:
-        f.write("\n".join(lines))
-    print("\n".join(lines))
+    text = "\n".join(report(configs, res, missing, a))
+    Path(a.out).write_text(text, encoding="utf-8")
+    print(text)
     return 0
 
 

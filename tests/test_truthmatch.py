@@ -258,3 +258,28 @@ def test_many_short_segments() -> None:
     assert m.segments == lost_seq.size + 1 and m.lost == 300
     assert np.array_equal(m.true_index, k0 + keep)
     assert m.identity_exact and m.identity_ok and m.mismatched == 0
+
+
+def test_format_1_1_flags_and_stated_bound(tmp_path: Path) -> None:
+    """A 1.1 file: the GAP's ESTIMATED flag decides exact vs estimated, and the descriptor's
+    ``ts_error_bound_ns`` is the bound (the caller's is only a fallback)."""
+    c = chip()
+    k0 = first_after_start(c)
+    seq = np.r_[0:1000, 1050:1500, 1601:2000]  # an exact gap of 50, an estimated 101 of 100
+    true_k = np.r_[0:1000, 1050:1500, 1600:1999]
+    t = c.instants_ns[k0 + true_k] + 400_000
+    w = rw.Writer([rw.Sensor(odr_hz=ODR, ts_error_bound_ns=350_000)], minor=1)
+    w.add(5, [rw.event(0xFF, 1, START, "fifo mode")])
+    w.add(2, [rw.gap(0, 50, int(t[999]), int(t[1000]), 1000, 3),
+              rw.gap(0, 101, int(t[1449]), int(t[1450]), 1500, 1, tm.GAP_ESTIMATED)])
+    w.add(1, [rw.sample(0, int(q), int(x), (0, 0, 0)) for q, x in zip(seq, t, strict=True)])
+    rec = tmp_path / "rec.imlog"
+    rec.write_bytes(w.bytes())
+    m = tm.match_recording(rec, _write_truth(tmp_path, c), bound_ns=BOUND)["gyro"]
+    assert m.lost == 151 and m.lost_estimated == 101
+    assert list(m.hole_gap_count) == [0, 50, 101, 0]
+    assert list(m.hole_true_missing) == [0, 50, 100, 0]
+    assert list(m.hole_tolerance[1:3]) == [0, int(tm.estimate_tolerance(np.array([101]), ODR,
+                                                                          350_000)[0])]
+    assert m.identity_diff == 1 and m.identity_ok
+    assert m.stats.bound_us == 350.0 and m.stats.frac_beyond_bound == 1.0

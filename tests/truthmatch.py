@@ -517,10 +517,8 @@ def match_recording(recording: str | os.PathLike[str], truth: str | os.PathLike[
     bound_ns : float, optional
         Timestamp error bound, ns, used where the sensor descriptor states none (format 1.0, or
         a reader without ``ts_error_bound_ns``). Required then.
-    search : int
-        Offsets tried on each side of a segment's starting guess.
-    odr_tolerance : float
-        Relative oscillator error allowed in estimated gap counts.
+    search, odr_tolerance
+        As for :func:`match_sensor`.
 
     Returns
     -------
