@@ -228,7 +228,11 @@ def _sprinkled_faults(hours: float) -> str:
 @pytest.mark.parametrize("m", [mode_param(m, known=f"3h-{m.id}") for m in MODES])
 def test_three_hours_at_800_hz_with_faults(firmware: Path, tmp_path: Path, m: Mode) -> None:
     """3 h at 800 Hz (8.6 M samples per chip) with 30 faults along the way: the books balance
-    over the whole run, and apart from the faults' own samples the timestamps stay in bound."""
+    over the whole run, and apart from the faults' own samples the timestamps stay in bound.
+
+    Kept in the normal run: measured on the shared 2-CPU machine, fifo 29 s, fifo-int 31 s,
+    timer 36 s and drdy 93 s of wall time (the recording and its match), about 3 of the whole
+    suite's 6 minutes, inside the 30-minute CI budget."""
     a = acquire(tmp_path, m, 800, 3 * 3600.0, _sprinkled_faults(3.0), timeout_s=600.0)
     print(f"{m.id}: 3 h at 800 Hz in {a.wall_s:.1f} s wall")
     assert len(a.truth["faults"]) == 30
