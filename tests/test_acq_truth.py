@@ -109,8 +109,28 @@ class Acquired:
     wall_s: float
 
 
+def _run_to_end(cmd: list[str], timeout_s: float, what: str) -> subprocess.CompletedProcess:
+    """Run ``cmd``; past ``timeout_s`` stop it with SIGTERM, which imusim forwards to the
+    daemon (a SIGKILL of imusim would leave the daemon running), and fail the test."""
+    with subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True) as p:
+        try:
+            out, err = p.communicate(timeout=timeout_s)
+        except subprocess.TimeoutExpired:
+            p.terminate()
+            try:
+                out, err = p.communicate(timeout=10)
+            except subprocess.TimeoutExpired:
+                p.kill()
+                out, err = p.communicate()
+            last = err.strip().splitlines()[-3:]
+            pytest.fail(f"{what} not done after {timeout_s:g} s of wall time (blocked, or "
+                        f"looping without letting virtual time pass); last messages: {last}",
+                        pytrace=False)
+    return subprocess.CompletedProcess(cmd, p.returncode, out, err)
+
+
 def acquire(tmp: Path, m: Mode, rate: int, duration_s: float, faults: str = "",
-            timeout_s: float = 300.0, globals_: str = "") -> Acquired:
+            timeout_s: float = 30.0, globals_: str = "") -> Acquired:
     """Record ``duration_s`` virtual seconds at ``rate`` Hz in mode ``m`` with the given
     ``[fault]`` sections (and global scenario keys); match the recording to the truth."""
     scen = tmp / "scene.ini"
@@ -120,7 +140,8 @@ def acquire(tmp: Path, m: Mode, rate: int, duration_s: float, faults: str = "",
            str(IMULOGD), "--mode", m.mode, *m.args, "--rate", str(rate), "--duration",
            f"{duration_s:g}", "--quiet", "--out", str(rec)]
     t = time.perf_counter()
-    proc = subprocess.run(cmd, capture_output=True, text=True, timeout=timeout_s, check=False)
+    proc = _run_to_end(cmd, timeout_s, f"imulogd --mode {m.mode} {' '.join(m.args)}: "
+                       f"{duration_s:g} s of virtual time")
     wall = time.perf_counter() - t
     assert proc.returncode == 0, f"{' '.join(cmd)}: exit {proc.returncode}: {proc.stderr}"
     match = tm.match_recording(rec, truth, bound_ns=m.fallback_bound_ns(rate))
@@ -207,7 +228,11 @@ def _sprinkled_faults(hours: float) -> str:
 @pytest.mark.parametrize("m", [mode_param(m, known=f"3h-{m.id}") for m in MODES])
 def test_three_hours_at_800_hz_with_faults(firmware: Path, tmp_path: Path, m: Mode) -> None:
     """3 h at 800 Hz (8.6 M samples per chip) with 30 faults along the way: the books balance
-    over the whole run, and apart from the faults' own samples the timestamps stay in bound."""
+    over the whole run, and apart from the faults' own samples the timestamps stay in bound.
+
+    Kept in the normal run: measured on the shared 2-CPU machine, fifo 29 s, fifo-int 31 s,
+    timer 36 s and drdy 93 s of wall time (the recording and its match), about 3 of the whole
+    suite's 6 minutes, inside the 30-minute CI budget."""
     a = acquire(tmp_path, m, 800, 3 * 3600.0, _sprinkled_faults(3.0), timeout_s=600.0)
     print(f"{m.id}: 3 h at 800 Hz in {a.wall_s:.1f} s wall")
     assert len(a.truth["faults"]) == 30
@@ -218,16 +243,21 @@ def test_three_hours_at_800_hz_with_faults(firmware: Path, tmp_path: Path, m: Mo
         assert s.stats.frac_beyond_bound < 1e-3, info
 
 
-def _first_read_after(trace: Path, addr: int, t_s: float) -> float:
-    """Start time (s, simulator clock) of the first successful read transfer to ``addr`` at or
-    after ``t_s`` in an ``IMUSIM_TRACE`` file."""
+def _reads_after(trace: Path, addr: int, t_s: float) -> tuple[float, float]:
+    """Start times (s, simulator clock) of the first successful read transfer to ``addr`` at
+    or after ``t_s`` in an ``IMUSIM_TRACE`` file, and of the next transfer on the bus after it.
+    """
+    t_read = None
     with trace.open() as f:
         for line in f:
             w = line.split()
-            if (float(w[0]) >= t_s and int(w[1], 16) == addr and w[2] == "R"
-                    and "rc=ok" in w):
-                return float(w[0])
-    raise AssertionError(f"{trace}: no read of 0x{addr:02X} after {t_s} s")
+            t = float(w[0])
+            if t_read is None:
+                if t >= t_s and int(w[1], 16) == addr and w[2] == "R" and "rc=ok" in w:
+                    t_read = t
+            elif t > t_read:
+                return t_read, t
+    raise AssertionError(f"{trace}: no read of 0x{addr:02X} after {t_s} s, or none after it")
 
 
 EPOCH = "monotonic_start = 1000\n"
@@ -250,12 +280,12 @@ def test_stall_inside_a_transfer(firmware: Path, tmp_path: Path, m: Mode) -> Non
                     "--quiet", "--out", str(clean / "rec.imlog")],
                    env={**os.environ, "IMUSIM_TRACE": str(trace)}, capture_output=True, timeout=120,
                    check=True)
-    t_read = _first_read_after(trace, 0x21, 1003.0)
+    t_read, t_next = _reads_after(trace, 0x21, 1003.0)
     at = t_read - 1000.0 + 20e-6  # 20 µs into the transfer
     a = acquire(tmp_path, m, 800, 8.0, f"[fault]\ntype = stall\nat = {at:.6f}\nduration = 0.2\n",
                 globals_=EPOCH)
     (stall,) = a.truth["faults"]
-    # taken at the first call after `at`: the end of the transfer, not the next tick
-    assert 0 < stall["t_start_ns"] - round(t_read * 1e9) < 1_000_000, (stall, t_read)
+    # taken at the first call after `at`: at the end of that transfer, before the next one
+    assert round(t_read * 1e9) < stall["t_start_ns"] <= round(t_next * 1e9), (stall, t_read)
     for s in a.match.values():
         assert s.seq_identity_diff == 0 and s.holes_ok and s.identity_ok, s.describe()
