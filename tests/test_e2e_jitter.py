@@ -130,7 +130,6 @@ def test_fifo_rate_comes_from_the_drain_reads_and_covers_the_truth(
         true_ppm = _true_ppm(truth, s["chip"])
         assert s["rate_method"] == ("edge" if wired else "drain"), s
         assert abs(s["rate_error_ppm"] - true_ppm) <= s["rate_uncertainty_ppm"], (true_ppm, s)
-        print(s["chip"], wired, true_ppm, s["rate_error_ppm"], s["rate_uncertainty_ppm"])
         assert s["rate_uncertainty_ppm"] <= 1.0, s
         assert s["unexplained_seq_gaps"] == 0
     text = imulog("jitter", path).stdout
