@@ -77,10 +77,6 @@ def refused(mode: str) -> bool:
 KNOWN: dict[str, str] = {
     "stalls-fifo": "timer-drained fifo at 800 Hz: the drain dither plus the sample a drain leaves "
                    "behind can leave 9+ samples in the FIFO when a 30 ms stall starts",
-    "books-timer-unplug": "timer mode: the samples the re-initialised chip produced before the first "
-                          "read are not in the UNPLUG gap's estimate",
-    "books-drdy-unplug": "drdy mode: as timer mode, and the overwritten first samples of the new run "
-                         "are counted from an empty clock fit",
     "3h-timer": "timer mode: OVERWRITE/READ_ERROR gaps estimated at the nominal ODR drift from the "
                 "truth over 3 h of faults",
     "transfer-stall-timer": "timer mode: a stall inside a transfer is split between two reads and "

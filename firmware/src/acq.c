@@ -320,6 +320,14 @@ int acq_poll_temp(struct acq_loop *l, struct acq_sensor *s, int64_t now)
 	return err == -ENOBUFS ? 0 : err;
 }
 
+void acq_episode_clip_reset(struct acq_sensor *s, double period_ns)
+{
+	int64_t hi = s->episode_lo_ns + llround(period_ns);
+
+	if (s->episode_reason == REC_GAP_CHIP_RESET && s->episode_hi_ns > hi)
+		s->episode_hi_ns = hi;
+}
+
 uint32_t acq_episode_estimate(const struct acq_sensor *s)
 {
 	int64_t mid = s->episode_lo_ns + (s->episode_hi_ns - s->episode_lo_ns) / 2;

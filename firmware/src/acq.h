@@ -116,6 +116,11 @@ int64_t acq_deadline(const struct acq_loop *l);
 /* TEMP once per second for a chip that has it (format.md §3.3); transfer errors are counted. */
 int acq_poll_temp(struct acq_loop *l, struct acq_sensor *s, int64_t now_ns);
 
+/* A chip that delivered data every sample period until episode_lo_ns and then reset (no data,
+ * registers at their defaults) stopped within one period of it, however late the mode noticed
+ * (episode_hi_ns: when it checked): narrow a CHIP_RESET episode to that period. For the modes
+ * that see every sample (timer, drdy); an unplug's episode ends at the first failed transfer. */
+void acq_episode_clip_reset(struct acq_sensor *s, double period_ns);
 /* Estimated samples the chip produced after seq next_seq − 1 until it stopped in the episode
  * (lo..hi; the midpoint), at the nominal ODR from last_sample_ns; at least 0. */
 uint32_t acq_episode_estimate(const struct acq_sensor *s);

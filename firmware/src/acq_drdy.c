@@ -59,12 +59,17 @@ static int on_sample(struct acq_loop *l, struct drdy_sensor *ds, int64_t now)
 		return 0;
 	}
 	if (err == ACQ_CHIP_REINIT) {
-		/* the chip stopped in the episode; configure discarded one frame */
-		int64_t mid = s->episode_lo_ns + (s->episode_hi_ns - s->episode_lo_ns) / 2;
-		int64_t n = tsfit_empty(&ds->fit) ? (int64_t)acq_episode_estimate(s)
-						  : tsfit_index_at(&ds->fit, mid) - ds->next_k + 1;
+		/* the chip stopped in the episode; the new run's samples produced during the
+		 * bring-up's wait were overwritten or discarded */
+		int64_t mid, n;
 
-		err = acct_gap(l->p->rec, &s->a, (uint32_t)(n > 0 ? n : 0) + 1, now,
+		acq_episode_clip_reset(s, ds->period_ns);
+		mid = s->episode_lo_ns + (s->episode_hi_ns - s->episode_lo_ns) / 2;
+		n = tsfit_empty(&ds->fit) ? (int64_t)acq_episode_estimate(s)
+					  : tsfit_index_at(&ds->fit, mid) - ds->next_k + 1;
+
+		err = acct_gap(l->p->rec, &s->a,
+			       (uint32_t)(n > 0 ? n : 0) + chip_settle_samples(s->chip), now,
 			       s->episode_reason, REC_GAP_ESTIMATED);
 		new_run(ds, time_mono_ns());
 		return err;

@@ -84,8 +84,11 @@ static int poll_sensor(struct acq_loop *l, struct timer_sensor *ts, int64_t now)
 	if (err == ACQ_CHIP_DOWN)
 		return 0;
 	if (err == ACQ_CHIP_REINIT) {
-		/* The chip stopped somewhere in the episode; configure discarded one frame. */
-		err = acct_gap(l->p->rec, &s->a, acq_episode_estimate(s) + 1, now,
+		/* The chip stopped somewhere in the episode; the new run's samples produced during
+		 * the bring-up's wait were overwritten or discarded. */
+		acq_episode_clip_reset(s, (double)NS_PER_SEC / s->a.odr_hz);
+		err = acct_gap(l->p->rec, &s->a,
+			       acq_episode_estimate(s) + chip_settle_samples(s->chip), now,
 			       s->episode_reason, REC_GAP_ESTIMATED);
 		if (err < 0)
 			return err;

@@ -2,6 +2,7 @@
 #include "chip_setup.h"
 
 #include <errno.h>
+#include <math.h>
 #include <string.h>
 
 #define CHIP_RESET_POLL_TRIES 50 /* x 1 ms: the ~50 ms both chips may take to boot after RST */
@@ -74,4 +75,11 @@ void chip_reg_log_export(const struct chip_reg_log *log, struct sensor_info *inf
 {
 	memcpy(info->config_regs, log->regs, sizeof(info->config_regs));
 	info->n_config_regs = log->n;
+}
+
+unsigned int chip_settle_count(double wait_us, double turn_on_us, double odr_hz)
+{
+	double n = (wait_us - turn_on_us) * odr_hz / 1e6;
+
+	return n < 0 ? 0 : (unsigned int)floor(n) + 1;
 }

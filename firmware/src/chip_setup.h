@@ -38,5 +38,8 @@ int chip_soft_reset(const struct xport *xp, uint8_t addr, uint8_t reg, uint8_t r
 
 /* Copy the log into the descriptor fields of info. */
 void chip_reg_log_export(const struct chip_reg_log *log, struct sensor_info *info);
+/* Samples a chip produces within wait_us of going Active when its first sample comes turn_on_us
+ * after it and then one every 1/odr_hz: 0 if the wait ends first. */
+unsigned int chip_settle_count(double wait_us, double turn_on_us, double odr_hz);
 
 #endif

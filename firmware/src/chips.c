@@ -39,6 +39,11 @@ static const char *fxas_drv_warning(const void *st)
 	return ((const struct fxas_state *)st)->engineering_sample ? "engineering sample" : NULL;
 }
 
+static unsigned int fxas_drv_settle(const void *st)
+{
+	return ((const struct fxas_state *)st)->settle_samples;
+}
+
 const struct chip_driver chip_driver_fxas21002c = {
 	.name = "FXAS21002C",
 	.kind = SENSOR_KIND_GYRO,
@@ -49,6 +54,7 @@ const struct chip_driver chip_driver_fxas21002c = {
 	.get_info = fxas_drv_info,
 	.fault = fxas_drv_fault,
 	.probe_warning = fxas_drv_warning,
+	.settle_samples = fxas_drv_settle,
 	.ops = &fxas_sensor_ops,
 };
 
@@ -91,6 +97,11 @@ static const char *mma_drv_warning(const void *st)
 	return NULL;
 }
 
+static unsigned int mma_drv_settle(const void *st)
+{
+	return ((const struct mma_state *)st)->settle_samples;
+}
+
 const struct chip_driver chip_driver_mma8451q = {
 	.name = "MMA8451Q",
 	.kind = SENSOR_KIND_ACCEL,
@@ -101,6 +112,7 @@ const struct chip_driver chip_driver_mma8451q = {
 	.get_info = mma_drv_info,
 	.fault = mma_drv_fault,
 	.probe_warning = mma_drv_warning,
+	.settle_samples = mma_drv_settle,
 	.ops = &mma_sensor_ops,
 };
 

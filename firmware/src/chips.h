@@ -38,6 +38,7 @@ struct chip_driver {
 	const struct chip_fault *(*fault)(const void *st);
 	/* A warning about the part found at probe (e.g. an engineering sample), or NULL. */
 	const char *(*probe_warning)(const void *st);
+	unsigned int (*settle_samples)(const void *st);
 	const struct sensor_ops *ops;
 };
 
@@ -66,6 +67,12 @@ static inline const struct chip_fault *chip_fault(const struct chip *c)
 /* Probe (WHO_AM_I), soft reset, configure (verified writes, activate, wait for valid data).
  * *step names the step that failed: "probe", "soft reset", "configuration". */
 int chip_bring_up(struct chip *c, const struct xport *xp, const char **step);
+/* Samples produced during the last bring-up's wait after turn-on that no acquisition reads
+ * (the driver's settle_samples; 0 with the FIFO on): a re-initialised chip's loss. */
+static inline unsigned int chip_settle_samples(const struct chip *c)
+{
+	return c->drv->settle_samples(&c->st);
+}
 
 /* Fill a descriptor's sensor_info from the configured chip. */
 void chip_get_info(const struct chip *c, struct sensor_info *info);

@@ -8,6 +8,7 @@
 #include "fxas21002c_regs.h"
 
 #define FXAS_STANDBY_ACTIVE_US 62000 /* datasheet Rev. 2.1: 60 ms; Linux fxas21002c_core.c: 62 ms */
+#define FXAS_TURN_ON_US 60000.0      /* the first sample after Standby -> Active (datasheet) */
 
 static const struct {
 	double odr_hz;
@@ -159,6 +160,10 @@ int fxas_configure(struct fxas_state *st)
 	/* 7. Standby -> Active takes 60 ms (datasheet); wait 62 ms (Linux) + one sample period so
 	 *    the first sample is complete. */
 	xport_delay_us(st->xp, FXAS_STANDBY_ACTIVE_US + (unsigned int)(1e6 / st->cfg.odr_hz));
+	/* The first sample comes 60 ms after Active (datasheet), then one every period. */
+	st->settle_samples = fifo ? 0 : chip_settle_count(FXAS_STANDBY_ACTIVE_US +
+						     (unsigned int)(1e6 / st->cfg.odr_hz),
+						     FXAS_TURN_ON_US, st->cfg.odr_hz);
 	/* 8. Data produced before the transition finished is not valid: read once, discard. With
 	 *    the FIFO on, the acquisition's first drain does this (a read here would take a sample
 	 *    out of the FIFO unaccounted). */

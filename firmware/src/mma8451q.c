@@ -143,6 +143,9 @@ int mma_configure(struct mma_state *st)
 	if (wait_us < MMA_MIN_ACTIVE_WAIT_US)
 		wait_us = MMA_MIN_ACTIVE_WAIT_US;
 	xport_delay_us(st->xp, wait_us);
+	/* Samples at turn-on (2/ODR + 1 ms), then every period until the wait ends. */
+	st->settle_samples = fifo ? 0 : chip_settle_count(wait_us, 2e6 / st->cfg.odr_hz + 1000.0,
+						     st->cfg.odr_hz);
 	/* 8. Read once and discard: the first sample may predate the configuration. With the FIFO
 	 *    on, the acquisition's first drain does this (a read here would take a sample out of
 	 *    the FIFO unaccounted). */

@@ -31,6 +31,10 @@ struct mma_state {
 	struct chip_reg_log log; /* configuration registers as written */
 	uint8_t ctrl1;           /* CTRL_REG1 as configured (mma_check compares it) */
 	struct chip_fault fault;
+	/* Samples the chip produced after its turn-on time and before configure returned, none of
+	 * which an acquisition gets (the discard read takes the latest; the others are overwritten);
+	 * 0 with the FIFO on (they wait in the FIFO). */
+	unsigned int settle_samples;
 };
 
 int mma_dr_code(double odr_hz);

@@ -62,11 +62,25 @@ static void test_read_back_mismatch_names_the_register(void **state)
 	assert_int_equal(fault.expected, 0x05);
 }
 
+/* Samples produced during the wait after Active: the first at turn-on, one per period after. */
+static void test_settle_count(void **state)
+{
+	(void)state;
+	/* MMA8451Q at 800 Hz: turn-on 2/ODR + 1 ms = 3.5 ms, wait 20 ms: 3.5, 4.75, ... 19.75 */
+	assert_int_equal(chip_settle_count(20000, 3500, 800), 14);
+	/* FXAS21002C at 800 Hz: first at 60 ms, wait 63.25 ms: 60, 61.25, 62.5 */
+	assert_int_equal(chip_settle_count(63250, 60000, 800), 3);
+	assert_int_equal(chip_settle_count(3500, 3500, 800), 1);     /* exactly at the end */
+	assert_int_equal(chip_settle_count(3499, 3500, 800), 0);     /* the wait ends first */
+	assert_int_equal(chip_settle_count(67000, 60000, 12.5), 1);  /* 80 ms periods */
+}
+
 int main(void)
 {
 	const struct CMUnitTest tests[] = {
 		cmocka_unit_test(test_log_records_every_write_and_refuses_a_ninth),
 		cmocka_unit_test(test_read_back_mismatch_names_the_register),
+		cmocka_unit_test(test_settle_count),
 	};
 	return cmocka_run_group_tests(tests, NULL, NULL);
 }
