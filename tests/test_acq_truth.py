@@ -75,8 +75,6 @@ def refused(mode: str) -> bool:
 # What the daemon does not do yet (issue #7 is open; see its session note). Strict: each case
 # fails the day the daemon gets it right, and must then leave this table.
 KNOWN: dict[str, str] = {
-    "stalls-fifo": "timer-drained fifo at 800 Hz: the drain dither plus the sample a drain leaves "
-                   "behind can leave 9+ samples in the FIFO when a 30 ms stall starts",
     "3h-timer": "timer mode: OVERWRITE/READ_ERROR gaps estimated at the nominal ODR drift from the "
                 "truth over 3 h of faults",
     "transfer-stall-timer": "timer mode: a stall inside a transfer is split between two reads and "

@@ -26,6 +26,9 @@
  * and F_CNT are latched there (1 + 9 + 9 + 1 + 9), of 30 + 9·len clocks in all. */
 #define FIFO_LATCH_CLOCKS 29.0
 #define FIFO_BACKOFF_MIN_NS (1 * NS_PER_MS)
+/* A due drain's first burst takes at most this many samples; the others are drained before the
+ * rest of it (see drain_due). */
+#define FIFO_BURST_CAP 8
 #define FIFO_GOLDEN 0.6180339887498949
 
 struct pend {
@@ -55,6 +58,8 @@ struct fifo_sensor {
 	struct pend pend[FIFO_PEND_MAX];
 	unsigned int pend_head, pend_n;
 	int64_t last_stamp_ns;
+	unsigned int left;       /* samples the last burst left in the FIFO */
+	bool capped;             /* the last burst took FIFO_BURST_CAP of more */
 	bool seq_warned;
 };
 
@@ -246,7 +251,8 @@ static int drain_rest(struct acq_loop *l, struct fifo_sensor *fs, unsigned int r
 	return 0;
 }
 
-static int drain(struct acq_loop *l, struct fifo_sensor *fs, int64_t now, bool final)
+static int drain(struct acq_loop *l, struct fifo_sensor *fs, int64_t now, bool final,
+		 unsigned int cap)
 {
 	struct acq_sensor *s = fs->s;
 	struct fifo_read r;
@@ -279,6 +285,10 @@ static int drain(struct acq_loop *l, struct fifo_sensor *fs, int64_t now, bool f
 	if (edge && pred < (int64_t)fs->wm)
 		pred = fs->wm;
 	r.want = pred < 1 ? 1 : pred > SENSOR_FIFO_DEPTH ? SENSOR_FIFO_DEPTH : (unsigned int)pred;
+	fs->capped = r.want > cap;
+	if (fs->capped)
+		r.want = cap;
+	fs->left = 0;
 
 	err = acq_xfer(l, s, read_fifo_op, &r, &t0, &t1, &retried, &rerr);
 	if (rerr)
@@ -351,6 +361,7 @@ static int drain(struct acq_loop *l, struct fifo_sensor *fs, int64_t now, bool f
 		fs->taken += lost;
 		level = 0;
 	}
+	fs->left = level;
 	fs->next_edge_k = level < fs->wm ? fs->taken + fs->wm - 1 : fs->taken + level;
 	fs->prev_latch_ns = latch;
 	schedule(fs, now);
@@ -372,6 +383,45 @@ static int read_edges(struct fifo_sensor *fs, int64_t now)
 		fs->edges[fs->n_edges++] = t[i];
 	}
 	return n;
+}
+
+/* Drain the sensors that are due, the fullest FIFO first, in bursts of at most FIFO_BURST_CAP
+ * samples until each is down to its usual level: after a stall every FIFO is nearly full, and
+ * one 32-sample burst (4.4 ms at 400 kHz) takes bus time in which the other would overflow.
+ * Each drain predicts from the time it starts. */
+static int drain_due(struct acq_loop *l, struct fifo_sensor *fs, unsigned int n, int64_t now)
+{
+	unsigned int order[ACQ_MAX_SENSORS], k = 0;
+	int err = 0;
+
+	for (unsigned int i = 0; i < n; i++) {
+		unsigned int j = k++;
+
+		if (!fs[i].n_edges && now < fs[i].next_drain_ns) {
+			k--;
+			continue;
+		}
+		while (j > 0 && predicted(&fs[order[j - 1]], now) < predicted(&fs[i], now)) {
+			order[j] = order[j - 1];
+			j--;
+		}
+		order[j] = i;
+	}
+	for (unsigned int j = 0; j < k && !err; j++)
+		err = drain(l, &fs[order[j]], j ? time_mono_ns() : now, false, FIFO_BURST_CAP);
+	for (unsigned int j = 0; j < k && !err; j++) { /* the rest, in the same wake-up */
+		struct fifo_sensor *f = &fs[order[j]];
+		int64_t base = f->next_base_ns, next = f->next_drain_ns;
+
+		if (!f->capped || f->left <= 1)
+			continue;
+		err = drain(l, f, time_mono_ns(), false, SENSOR_FIFO_DEPTH);
+		if (!f->s->irq) { /* (one scheduled drain, read in two bursts: keep its schedule) */
+			f->next_base_ns = base;
+			f->next_drain_ns = next;
+		}
+	}
+	return err;
 }
 
 int acq_fifo_run(const struct acq_params *p, struct acq_outcome *out)
@@ -434,9 +484,7 @@ int acq_fifo_run(const struct acq_params *p, struct acq_outcome *out)
 			if (err > 0)
 				err = 0;
 		}
-		for (unsigned int i = 0; i < p->n_sensors && !err; i++)
-			if (fs[i].n_edges || now >= fs[i].next_drain_ns)
-				err = drain(&l, &fs[i], now, false);
+		err = drain_due(&l, fs, p->n_sensors, now);
 		for (unsigned int i = 0; i < p->n_sensors && !err; i++)
 			err = acq_poll_temp(&l, &p->sensors[i], now);
 		if (!err)
@@ -446,7 +494,7 @@ int acq_fifo_run(const struct acq_params *p, struct acq_outcome *out)
 		bool pending;
 
 		if (!p->sensors[i].lost && !p->sensors[i].fatal_err)
-			err = drain(&l, &fs[i], time_mono_ns(), true);
+			err = drain(&l, &fs[i], time_mono_ns(), true, SENSOR_FIFO_DEPTH);
 		if (!err)
 			err = emit(&l, &fs[i], UINT64_MAX);
 		if (!err)
