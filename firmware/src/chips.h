@@ -38,7 +38,7 @@ struct chip_driver {
 	const struct chip_fault *(*fault)(const void *st);
 	/* A warning about the part found at probe (e.g. an engineering sample), or NULL. */
 	const char *(*probe_warning)(const void *st);
-	unsigned int (*settle_samples)(const void *st);
+	unsigned int (*settle_samples)(const void *st); /* NULL: 0 */
 	const struct sensor_ops *ops;
 };
 
@@ -71,7 +71,7 @@ int chip_bring_up(struct chip *c, const struct xport *xp, const char **step);
  * (the driver's settle_samples; 0 with the FIFO on): a re-initialised chip's loss. */
 static inline unsigned int chip_settle_samples(const struct chip *c)
 {
-	return c->drv->settle_samples(&c->st);
+	return c->drv->settle_samples ? c->drv->settle_samples(&c->st) : 0;
 }
 
 /* Fill a descriptor's sensor_info from the configured chip. */

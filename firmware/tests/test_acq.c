@@ -24,6 +24,7 @@
 #include "acq.h"
 #include "acq_drdy.h"
 #include "acq_fifo.h"
+#include "acq_recover.h"
 #include "acq_timer.h"
 #include "imlog_reader.h"
 #include "recorder.h"
@@ -61,6 +62,8 @@ struct fake {
 	int64_t retried_n;         /* samples delivered by the read after the failed one */
 	bool after_fail;
 	unsigned int checks, bring_ups;
+	int check_err;             /* what check() returns */
+	int probe_err;             /* what probe() returns (a failed re-initialisation) */
 };
 
 static struct fake *fake_of(void *drv)
@@ -153,7 +156,7 @@ static int fake_read_fifo(void *drv, unsigned int want, struct fifo_burst *b)
 static int fake_check(void *drv)
 {
 	fake_of(drv)->checks++;
-	return 0;
+	return fake_of(drv)->check_err;
 }
 
 static int fake_probe(void *st, const struct xport *xp, const struct chip_config *c)
@@ -161,7 +164,7 @@ static int fake_probe(void *st, const struct xport *xp, const struct chip_config
 	(void)xp;
 	(void)c;
 	fake_of(st)->bring_ups++;
-	return 0;
+	return fake_of(st)->probe_err;
 }
 
 static int fake_step(void *st)
@@ -524,6 +527,139 @@ static void test_episode_estimate(void **state)
 	assert_int_equal(acq_episode_estimate(&s), 0);
 }
 
+/* ---- recovery (acq_recover.c), step by step on a fake chip ---- */
+
+struct rtest {
+	struct fake k;
+	struct acq_sensor s;
+	struct sigs g;
+	struct rec *r;
+	struct acq_params p;
+	struct acq_outcome out;
+	struct acq_loop l;
+};
+
+static void rtest_open(struct tmp *t, struct rtest *x, int64_t t0)
+{
+	memset(x, 0, sizeof(*x));
+	sigs_open(&x->g);
+	x->r = open_rec(t, 1);
+	fake_init(&x->k, &x->s, 0, false, 200);
+	x->p = params(ACQ_MODE_TIMER, 200, 0, &x->g, x->r, &x->s, 1);
+	x->l = (struct acq_loop){ .p = &x->p, .out = &x->out };
+	acq_recover_start(&x->s, t0);
+}
+
+/* Close the recording; the sensor's EVENT records (at most 8) in ev, their number returned. */
+static int rtest_close(struct tmp *t, struct rtest *x, struct rd_file *f, const uint8_t **ev)
+{
+	int n;
+
+	close_and_parse(x->r, &x->s, 1, REC_STOP_DURATION, t->path, f);
+	n = collect(f, REC_TYPE_EVENT, 0, ev, 8);
+	sigs_close(&x->g);
+	return n;
+}
+
+static void test_recover_lost_probe_resume_reinit(void **state)
+{
+	struct tmp *t = *state;
+	struct rtest x;
+	struct rd_file f;
+	const uint8_t *ev[8];
+	const int64_t t0 = 1000 * MS;
+
+	rtest_open(t, &x, t0);
+	assert_int_equal(acq_recover_poll(&x.l, &x.s, t0), ACQ_CHIP_OK);
+	/* three failures, but within 100 ms: not lost yet */
+	acq_recover_failed(&x.s, t0 + 10 * MS);
+	acq_recover_failed(&x.s, t0 + 20 * MS);
+	acq_recover_failed(&x.s, t0 + 30 * MS);
+	assert_int_equal(acq_recover_poll(&x.l, &x.s, t0 + 90 * MS), ACQ_CHIP_OK);
+	assert_false(x.s.lost);
+	/* 100 ms after the last success: lost, probed at once (a transfer error: still down) */
+	x.k.check_err = -EREMOTEIO;
+	assert_int_equal(acq_recover_poll(&x.l, &x.s, t0 + 100 * MS), ACQ_CHIP_DOWN);
+	assert_true(x.s.lost);
+	assert_int_equal(x.k.checks, 1);
+	assert_int_equal(x.s.next_probe_ns, t0 + 300 * MS); /* every 0.2 s */
+	assert_int_equal(acq_recover_poll(&x.l, &x.s, t0 + 299 * MS), ACQ_CHIP_DOWN);
+	assert_int_equal(x.k.checks, 1); /* not before its time */
+	/* it answers with its configuration: resumed, no re-initialisation */
+	x.k.check_err = 0;
+	assert_int_equal(acq_recover_poll(&x.l, &x.s, t0 + 300 * MS), ACQ_CHIP_RESUMED);
+	assert_false(x.s.lost);
+	assert_int_equal(x.k.bring_ups, 0);
+	/* lost again; this time it answers with its registers at their defaults: brought up again,
+	 * an UNPLUG episode from the last success to the first failure */
+	acq_recover_ok(&x.s, t0 + 400 * MS);
+	acq_recover_failed(&x.s, t0 + 410 * MS);
+	acq_recover_failed(&x.s, t0 + 420 * MS);
+	acq_recover_failed(&x.s, t0 + 430 * MS);
+	x.k.check_err = -EREMOTEIO;
+	assert_int_equal(acq_recover_poll(&x.l, &x.s, t0 + 500 * MS), ACQ_CHIP_DOWN);
+	x.k.check_err = -ESTALE;
+	assert_int_equal(acq_recover_poll(&x.l, &x.s, t0 + 700 * MS), ACQ_CHIP_REINIT);
+	assert_int_equal(x.k.bring_ups, 1);
+	assert_false(x.s.lost);
+	assert_int_equal(x.s.episode_reason, REC_GAP_UNPLUG);
+	assert_int_equal(x.s.episode_lo_ns, t0 + 400 * MS);
+	assert_int_equal(x.s.episode_hi_ns, t0 + 410 * MS);
+	assert_int_equal(x.s.a.cnt.recoveries, 1);
+	/* an unplug's episode is not narrowed like a reset's */
+	acq_episode_clip_reset(&x.s, 5 * MS);
+	assert_int_equal(x.s.episode_hi_ns, t0 + 410 * MS);
+
+	assert_int_equal(rtest_close(t, &x, &f, ev), 1);
+	assert_int_equal(rd_u16(ev[0] + 4), REC_EVENT_CHIP_REINIT);
+	assert_non_null(strstr((const char *)ev[0] + 16, "unplugged"));
+	rd_free(&f);
+}
+
+static void test_recover_suspect_reset_and_failed_reinit(void **state)
+{
+	struct tmp *t = *state;
+	struct rtest x;
+	struct rd_file f;
+	const uint8_t *ev[8];
+	const int64_t t0 = 1000 * MS;
+	bool pending = true;
+
+	rtest_open(t, &x, t0);
+	x.s.last_data_ns = t0 + 5 * MS;
+	/* suspect, but configured: nothing happens */
+	acq_recover_suspect(&x.s, t0 + 45 * MS);
+	assert_int_equal(acq_recover_poll(&x.l, &x.s, t0 + 46 * MS), ACQ_CHIP_OK);
+	assert_int_equal(x.k.checks, 1);
+	assert_false(x.s.suspect);
+	assert_int_equal(acq_recover_poll(&x.l, &x.s, t0 + 47 * MS), ACQ_CHIP_OK);
+	assert_int_equal(x.k.checks, 1); /* checked only when suspect */
+	/* suspect and reset: a CHIP_RESET episode from the last data to the suspicion, which the
+	 * modes that see every sample narrow to one period */
+	x.k.check_err = -ESTALE;
+	acq_recover_suspect(&x.s, t0 + 45 * MS);
+	assert_int_equal(acq_recover_poll(&x.l, &x.s, t0 + 46 * MS), ACQ_CHIP_REINIT);
+	assert_int_equal(x.s.episode_reason, REC_GAP_CHIP_RESET);
+	assert_int_equal(x.s.episode_lo_ns, t0 + 5 * MS);
+	assert_int_equal(x.s.episode_hi_ns, t0 + 45 * MS);
+	acq_episode_clip_reset(&x.s, 5e6);
+	assert_int_equal(x.s.episode_hi_ns, t0 + 10 * MS);
+	/* a reset chip whose bring-up fails: lost, re-probed, and still lost at the stop */
+	x.k.probe_err = -EREMOTEIO;
+	x.s.last_data_ns = t0 + 100 * MS;
+	acq_recover_suspect(&x.s, t0 + 140 * MS);
+	assert_int_equal(acq_recover_poll(&x.l, &x.s, t0 + 141 * MS), ACQ_CHIP_DOWN);
+	assert_true(x.s.lost);
+	assert_int_equal(x.k.bring_ups, 2);
+	assert_int_equal(acq_recover_finish(&x.l, &x.s, t0 + 900 * MS, &pending), 0);
+	assert_true(pending);
+	assert_int_equal(x.s.episode_reason, REC_GAP_UNPLUG);
+	assert_int_equal(rtest_close(t, &x, &f, ev), 2);
+	assert_int_equal(rd_u16(ev[0] + 4), REC_EVENT_CHIP_REINIT);
+	assert_int_equal(rd_u16(ev[1] + 4), REC_EVENT_CHIP_LOST);
+	rd_free(&f);
+}
+
 static void test_check_signal(void **state)
 {
 	struct sigs g;
@@ -801,6 +937,9 @@ int main(void)
 		cmocka_unit_test(test_timer_estimate_lost),
 		cmocka_unit_test(test_episode_estimate),
 		cmocka_unit_test(test_check_signal),
+		cmocka_unit_test_setup_teardown(test_recover_lost_probe_resume_reinit, setup, teardown),
+		cmocka_unit_test_setup_teardown(test_recover_suspect_reset_and_failed_reinit, setup,
+						teardown),
 		cmocka_unit_test_setup_teardown(test_timer_run, setup, teardown),
 		cmocka_unit_test_setup_teardown(test_timer_fatal_chip_error, setup, teardown),
 		cmocka_unit_test_setup_teardown(test_timer_sigterm, setup, teardown),
