@@ -72,14 +72,10 @@ def refused(mode: str) -> bool:
     return p.returncode == 2 and "not built into this imulogd" in p.stderr
 
 
-# What the daemon does not do yet (issue #7 is open; see its session note). Strict: each case
-# fails the day the daemon gets it right, and must then leave this table.
-KNOWN: dict[str, str] = {
-    "3h-timer": "timer mode: OVERWRITE/READ_ERROR gaps estimated at the nominal ODR drift from the "
-                "truth over 3 h of faults",
-    "transfer-stall-timer": "timer mode: a stall inside a transfer is split between two reads and "
-                            "its OVERWRITE gap is estimated at the nominal ODR",
-}
+# Cases the daemon does not get right yet, by key ("books-MODE-FAULT", "3h-MODE",
+# "transfer-stall-MODE"), each with the reason: strict expected failures, so a case fails the day
+# the daemon gets it right and must then leave this table. Empty: every case holds.
+KNOWN: dict[str, str] = {}
 
 
 def mode_param(m: Mode, *rest: object, known: str | None = None) -> object:

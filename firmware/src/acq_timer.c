@@ -11,10 +11,51 @@
 /* No ZYXDR for this many sample periods: ask acq_recover whether the chip was reset. */
 #define TIMER_SUSPECT_PERIODS 8
 
+/* The measured sample rate replaces the nominal ODR in the gap estimates once a stretch without
+ * estimated gaps spans this many samples (10 s at 800 Hz: the stamps' ±half-poll error is then
+ * < 40 ppm of the span, and shrinks as the stretch grows). */
+#define TIMER_RATE_MIN_SAMPLES 8000
+/* The measured rate is believed only within this fraction of the nominal ODR. */
+#define TIMER_RATE_MAX_ERROR 0.05
+/* A frame read this much longer than the shortest one was delayed after its data latched. */
+#define TIMER_LONG_READ_NS (200 * 1000LL)
+
 struct timer_sensor {
 	struct acq_sensor *s;
 	bool failed;       /* reads failed since the last kept frame */
+	/* The chip's clock, measured from the stamps of a stretch whose seqs are exact. */
+	bool anchored;
+	uint32_t anchor_seq;
+	int64_t anchor_ns;
+	double rate_hz;    /* measured; 0 until a stretch is long enough */
+	int64_t min_read_ns; /* shortest successful frame read */
+	int64_t last_latch_ns; /* latest instant the last kept sample can have been read at */
 };
+
+/* The rate for the estimates: measured if there is one, else nominal. */
+static double estimate_rate(const struct timer_sensor *ts)
+{
+	return ts->rate_hz > 0 ? ts->rate_hz : ts->s->a.odr_hz;
+}
+
+/* A kept sample at stamp t_ns: extend the stretch (or start one after an estimated gap). */
+static void measure(struct timer_sensor *ts, uint32_t seq, int64_t t_ns, bool estimated_gap)
+{
+	double n, rate;
+
+	if (estimated_gap || !ts->anchored) {
+		ts->anchored = true;
+		ts->anchor_seq = seq;
+		ts->anchor_ns = t_ns;
+		return;
+	}
+	n = (double)(uint32_t)(seq - ts->anchor_seq);
+	if (n < TIMER_RATE_MIN_SAMPLES || t_ns <= ts->anchor_ns)
+		return;
+	rate = n * (double)NS_PER_SEC / (double)(t_ns - ts->anchor_ns);
+	if (fabs(rate / ts->s->a.odr_hz - 1.0) <= TIMER_RATE_MAX_ERROR)
+		ts->rate_hz = rate;
+}
 
 uint32_t acq_timer_estimate_lost(int64_t dt_ns, double odr_hz)
 {
@@ -32,11 +73,13 @@ uint32_t acq_timer_estimate_lost(int64_t dt_ns, double odr_hz)
  * unread samples (ZYXOW) or reads failed for longer than a sample period (both estimated from
  * the elapsed time at the nominal ODR). */
 static int timer_frame(struct acq_loop *l, struct timer_sensor *ts, const struct imu_frame *f,
-		       int64_t t_ns, uint16_t flags)
+		       int64_t t_ns, int64_t latch_ns, uint16_t flags)
 {
 	struct acq_sensor *s = ts->s;
 	const double period_ns = (double)NS_PER_SEC / s->a.odr_hz;
-	int64_t dt = t_ns - s->a.last_sample_ns;
+	/* from the last kept sample's read to this one: the samples in between were overwritten */
+	int64_t dt = t_ns - (ts->last_latch_ns < s->a.last_sample_ns ? ts->last_latch_ns
+								    : s->a.last_sample_ns);
 	uint16_t reason = 0;
 	uint32_t count = 0;
 	int err;
@@ -52,15 +95,17 @@ static int timer_frame(struct acq_loop *l, struct timer_sensor *ts, const struct
 		flags |= REC_SAMPLE_OVERWRITE;
 	if (ts->failed && (double)dt > 1.5 * period_ns) {
 		reason = REC_GAP_READ_ERROR;
-		count = acq_timer_estimate_lost(dt, s->a.odr_hz);
+		count = acq_timer_estimate_lost(dt, estimate_rate(ts));
 	} else if (f->status & SENSOR_STATUS_ZYXOW_MASK) {
 		reason = REC_GAP_OVERWRITE;
-		count = acq_timer_estimate_lost(dt, s->a.odr_hz);
+		count = acq_timer_estimate_lost(dt, estimate_rate(ts));
 	}
 	ts->failed = false;
 	err = acct_gap(l->p->rec, &s->a, count, t_ns, reason, REC_GAP_ESTIMATED);
 	if (err < 0)
 		return err;
+	measure(ts, s->a.next_seq, t_ns, count > 0);
+	ts->last_latch_ns = latch_ns;
 	return acct_sample(l->p->rec, &s->a, f->raw, t_ns, flags);
 }
 
@@ -92,8 +137,9 @@ static int poll_sensor(struct acq_loop *l, struct timer_sensor *ts, int64_t now)
 			       s->episode_reason, REC_GAP_ESTIMATED);
 		if (err < 0)
 			return err;
-		s->a.last_sample_ns = time_mono_ns();
+		s->a.last_sample_ns = ts->last_latch_ns = time_mono_ns();
 		ts->failed = false;
+		ts->anchored = false; /* a new run: its seqs follow an estimate */
 		return 0;
 	}
 	err = acq_xfer(l, s, read_frame_op, &f, &t0, &t1, &retried, &rerr);
@@ -103,8 +149,16 @@ static int poll_sensor(struct acq_loop *l, struct timer_sensor *ts, int64_t now)
 		ts->failed = true;
 		return 0;
 	}
-	/* Timestamp: midpoint of the transfer that returned the data. */
-	return timer_frame(l, ts, &f, t0 + (t1 - t0) / 2, retried ? REC_SAMPLE_RETRIED : 0);
+	/* Timestamp: midpoint of the transfer that returned the data (never before the data were
+	 * latched). A read much longer than the shortest was delayed, almost always after the
+	 * chip latched the frame (the caller sleeps in the kernel while the bus runs): for the loss
+	 * estimate of the next kept sample, its data are from the start of the transfer. */
+	if (!ts->min_read_ns || t1 - t0 < ts->min_read_ns)
+		ts->min_read_ns = t1 - t0;
+	return timer_frame(l, ts, &f, t0 + (t1 - t0) / 2,
+			   t1 - t0 > ts->min_read_ns + TIMER_LONG_READ_NS ? t0 + ts->min_read_ns / 2
+									 : t0 + (t1 - t0) / 2,
+			   retried ? REC_SAMPLE_RETRIED : 0);
 }
 
 int acq_timer_run(const struct acq_params *p, struct acq_outcome *out)
@@ -127,7 +181,7 @@ int acq_timer_run(const struct acq_params *p, struct acq_outcome *out)
 		struct imu_frame f;
 
 		(void)read_frame_op(&p->sensors[i], &f);
-		ts[i] = (struct timer_sensor){ .s = &p->sensors[i] };
+		ts[i] = (struct timer_sensor){ .s = &p->sensors[i], .last_latch_ns = INT64_MAX };
 	}
 	snprintf(text, sizeof(text), "%s mode, %g Hz, poll %g Hz", acq_mode_name(p->mode), p->rate_hz,
 		 2.0 * p->rate_hz);

@@ -13,7 +13,8 @@
 
 int acq_timer_run(const struct acq_params *p, struct acq_outcome *out);
 
-/* Samples lost between two observations dt_ns apart at the nominal ODR: round(dt·ODR) − 1,
+/* Samples lost between two observations dt_ns apart at odr_hz (the nominal ODR, or the rate
+ * measured over a stretch without estimated gaps): round(dt·ODR) − 1,
  * at least 1. */
 uint32_t acq_timer_estimate_lost(int64_t dt_ns, double odr_hz);
 
