@@ -4,6 +4,7 @@
 #include <errno.h>
 #include <string.h>
 
+#include "chips.h"
 #include "fxas21002c.h"
 #include "fxas21002c_regs.h"
 #include "i2c_dev.h"
@@ -197,47 +198,25 @@ static int measure(const struct cli_config *c, const struct xport *xp,
 	return EXIT_OK;
 }
 
-static int test_gyro(const struct cli_config *c, const struct xport *xp, unsigned int *failed)
+/* One chip: brought up as for a recording (chips.h), at the range its pass band is quoted at,
+ * measured, left in Standby. */
+static int test_chip(const struct cli_config *c, const struct xport *xp,
+		     const struct chip_driver *drv, uint8_t addr, unsigned int range,
+		     void (*spec_of)(uint8_t addr, double odr_hz, struct selftest_spec *s),
+		     unsigned int *failed)
 {
-	struct fxas_config gc = { .addr = c->gyro_addr, .range_dps = SELFTEST_GYRO_RANGE_DPS,
-				  .odr_hz = c->rate_hz };
-	struct fxas_state st;
+	struct chip chip = { .drv = drv, .cfg = { .addr = addr, .range = range,
+						  .odr_hz = c->rate_hz } };
 	struct selftest_spec spec;
-	const char *step = "probe";
+	const char *step;
 	int err, code;
 
-	err = fxas_probe(&st, xp, &gc);
-	if (!err && (step = "soft reset"))
-		err = fxas_reset(&st);
-	if (!err && (step = "configuration"))
-		err = fxas_configure(&st);
+	err = chip_bring_up(&chip, xp, &step);
 	if (err < 0)
-		return chip_error("FXAS21002C", gc.addr, c->bus_path, step, err, &st.fault);
-	selftest_fxas_spec(gc.addr, gc.odr_hz, &spec);
+		return chip_error(drv->name, addr, c->bus_path, step, err, chip_fault(&chip));
+	spec_of(addr, c->rate_hz, &spec);
 	code = measure(c, xp, &spec, failed);
-	(void)fxas_standby(&st);
-	return code;
-}
-
-static int test_accel(const struct cli_config *c, const struct xport *xp, unsigned int *failed)
-{
-	struct mma_config mc = { .addr = c->accel_addr, .range_g = SELFTEST_ACCEL_RANGE_G,
-				 .odr_hz = c->rate_hz };
-	struct mma_state st;
-	struct selftest_spec spec;
-	const char *step = "probe";
-	int err, code;
-
-	err = mma_probe(&st, xp, &mc);
-	if (!err && (step = "soft reset"))
-		err = mma_reset(&st);
-	if (!err && (step = "configuration"))
-		err = mma_configure(&st);
-	if (err < 0)
-		return chip_error("MMA8451Q", mc.addr, c->bus_path, step, err, &st.fault);
-	selftest_mma_spec(mc.addr, mc.odr_hz, &spec);
-	code = measure(c, xp, &spec, failed);
-	(void)mma_standby(&st);
+	(void)chip_standby(&chip);
 	return code;
 }
 
@@ -255,9 +234,11 @@ int selftest_main(const struct cli_config *c)
 		return EXIT_SETUP;
 	}
 	if (c->use_gyro)
-		code = test_gyro(c, i2c_dev_xport(&bus), &failed);
+		code = test_chip(c, i2c_dev_xport(&bus), &chip_driver_fxas21002c, c->gyro_addr,
+				 SELFTEST_GYRO_RANGE_DPS, selftest_fxas_spec, &failed);
 	if (code == EXIT_OK && c->use_accel)
-		code = test_accel(c, i2c_dev_xport(&bus), &failed);
+		code = test_chip(c, i2c_dev_xport(&bus), &chip_driver_mma8451q, c->accel_addr,
+				 SELFTEST_ACCEL_RANGE_G, selftest_mma_spec, &failed);
 	i2c_dev_close(&bus);
 	if (code != EXIT_OK)
 		return code;
