@@ -246,3 +246,20 @@ def test_host_stall_in_real_time(faulty) -> None:
     rec = f.rec()
     counts = [int(c) for sensor in (0, 1) for c in rec.gaps(sensor)["count"]]
     assert counts and max(counts) >= 0.3 * RATE * 0.8, counts
+
+
+def test_int_line_held_by_another_program(firmware: Path, tmp_path: Path) -> None:
+    """A data-ready/FIFO line another program holds (EBUSY): one line naming the chip, the line
+    and the reason, exit 3, and no recording is started."""
+    scen, out = tmp_path / "held.ini", tmp_path / "rec.imlog"
+    scen.write_text("[gpio]\nheld_line = 22\n")
+    proc = subprocess.run([str(IMUSIM), "--virtual-time", "--scenario", str(scen), "--",
+                           str(IMULOGD), "--mode", "fifo", "--accel-int", "gpiochip0:22",
+                           "--duration", "1", "--out", str(out)],
+                          capture_output=True, text=True, timeout=60, check=False)
+    assert proc.returncode == 3, proc.stderr
+    lines = [x for x in proc.stderr.splitlines() if "INT line" in x]
+    assert len(lines) == 1, proc.stderr
+    assert "MMA8451Q INT line" in lines[0] and "gpiochip0" in lines[0] and "22" in lines[0]
+    assert 'another program holds it: consumer "other"' in lines[0], lines[0]
+    assert not out.exists()

@@ -344,6 +344,10 @@ static struct gpiod_chip *gs_open(void)
 		c->lines[j].offset = j;
 		c->lines[j].fd = -1;
 		gs_wire(sh, &c->lines[j]);
+		if ((int)j == sh->scn->gpio.held_line) { /* another program's request */
+			c->lines[j].requested = true;
+			snprintf(c->lines[j].consumer, sizeof(c->lines[j].consumer), "other");
+		}
 	}
 	c->used = true;
 	gs_unlock();

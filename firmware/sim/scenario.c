@@ -170,7 +170,7 @@ enum key_id {
 	K_TEMPERATURE_RAMP, K_TEMPERATURE_SINE, K_VIBRATION, K_MOTION, K_ODR_DRIFT,
 	/* [gpio] */
 	K_CHIP_NAME, K_CHIP_PATH, K_CHIP_LABEL, K_NUM_LINES, K_QUEUE_DEPTH, K_IRQ_LATENCY_US,
-	K_GYRO_INT1, K_GYRO_INT2, K_ACCEL_INT1, K_ACCEL_INT2,
+	K_GYRO_INT1, K_GYRO_INT2, K_ACCEL_INT1, K_ACCEL_INT2, K_HELD_LINE,
 	/* [fault] */
 	K_F_TYPE, K_F_CHIP, K_F_AT, K_F_DURATION, K_F_RATE, K_F_TIMEOUT_MS, K_F_DELAY_MS,
 	K_F_ERRNO, K_F_VALUE,
@@ -351,6 +351,8 @@ static const struct key_def keys[K_N] = {
 	[K_GYRO_INT2] = { "gyro_int2", GPIO_LINE(SCN_GYRO_INT2) },
 	[K_ACCEL_INT1] = { "accel_int1", GPIO_LINE(SCN_ACCEL_INT1) },
 	[K_ACCEL_INT2] = { "accel_int2", GPIO_LINE(SCN_ACCEL_INT2) },
+	[K_HELD_LINE] = { "held_line", GPIO, KIND_INT, SCN(gpio.held_line), .imax = 1023,
+			  .none = true, .unit = "", .bad = line_offset },
 
 	[K_F_TYPE] = { "type", FAULTK, KIND_ENUM, FAULT(type), .names = fault_type_names,
 		       .values = fault_type_values, .unit = "",
@@ -663,6 +665,7 @@ static void scn_gpio_defaults(struct scn_gpio *g)
 	g->line[SCN_ACCEL_INT2] = 23;
 	g->queue_depth = 16;
 	g->irq_latency_us = 0.0;
+	g->held_line = -1;
 }
 
 /* The wiring: every wired pin's line below num_lines, no two pins on one line. */
@@ -685,6 +688,11 @@ static const char *scn_gpio_check(const struct scn_gpio *g)
 					 pin_key[i], g->line[i]);
 				return msg;
 			}
+	}
+	if (g->held_line >= (int)g->num_lines) {
+		snprintf(msg, sizeof(msg), "held_line = %d is not below num_lines = %u", g->held_line,
+			 g->num_lines);
+		return msg;
 	}
 	return NULL;
 }

@@ -62,6 +62,7 @@ struct scn_gpio {
 	int line[SCN_NPINS];    /* line offset wired to each INT pin, -1 = not wired */
 	unsigned queue_depth;   /* per-request edge-event queue (kernel v1 FIFO: 16) */
 	double irq_latency_us;  /* constant delay from the pin change to the event timestamp */
+	int held_line;          /* a line another program has requested (EBUSY), -1 = none */
 };
 /* ---- end [gpio] ---- */
 

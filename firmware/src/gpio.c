@@ -49,9 +49,19 @@ int gpio_line_open(const char *chip, unsigned int offset, bool active_high, cons
 	}
 	l->line = gpiod_chip_get_line(l->chip, offset);
 	if (!l->line || gpiod_line_request_rising_edge_events_flags(l->line, consumer, flags) < 0) {
+		const char *holder = NULL;
+
 		e = -errno;
-		snprintf(err, errlen, "cannot request GPIO line %s for edge events: %s%s", l->name,
-			 strerror(-e), e == -EBUSY ? " (another program holds it)" : "");
+		if (e == -EBUSY && l->line) /* the line info read by gpiod_chip_get_line */
+			holder = gpiod_line_consumer(l->line);
+		if (holder && *holder)
+			snprintf(err, errlen, "cannot request GPIO line %s for edge events: %s "
+				 "(another program holds it: consumer \"%.32s\")", l->name,
+				 strerror(-e), holder);
+		else
+			snprintf(err, errlen, "cannot request GPIO line %s for edge events: %s%s",
+				 l->name, strerror(-e),
+				 e == -EBUSY ? " (another program holds it)" : "");
 		gpiod_chip_close(l->chip);
 		free(l);
 		return e;
