@@ -70,9 +70,10 @@ def _true_ppm(truth: dict, chip: str) -> float:
 @pytest.mark.parametrize(("seed", "ppm"), [
     (1, (2000, -1000)), (2, (150, -4200)),
     pytest.param(3, (-35, 60), marks=pytest.mark.xfail(strict=True, reason=(
-        "timer mode today: with the slow beat the bound (8 ppm) is too wide to bridge every "
-        "estimated gap of the stalls (4 segments remain); the envelope fit needs the stall "
-        "reads' lowest delays to bridge them")))])
+        "timer mode, slow beat (-35 ppm): the polls meet the samples at nearly one phase all "
+        "record long, only the stalls' resynchronisations bring others, and the bound (8 ppm) "
+        "leaves 3 of 30 gaps too ambiguous to bridge (4 segments); keeping the poll phase "
+        "across stalls widens the bound instead (23 ppm): dithered polls are the fix")))])
 def test_the_bound_covers_the_truth_and_is_within_one_ppm_where_the_beat_allows(
         tmp_path: Path, seed: int, ppm: tuple[int, int]) -> None:
     """The bound always covers the true clock error. It is <= 1 ppm when the 2 x ODR polls beat
