@@ -1,4 +1,4 @@
-"""Command-line interface: ``imulog info|jitter|allan|analyze``.
+"""Command-line interface: ``imulog info|jitter|allan|analyze|export``.
 
 Each subcommand is a thin wrapper around an importable function returning a JSON-ready dict
 (:func:`info_report`, :func:`jitter_report`, :func:`imulog.cmd_allan.allan_report`,
@@ -28,8 +28,10 @@ from .cliutil import positive_int as _positive_int
 from .cliutil import tau_list as _tau_list
 from .cmd_allan import allan_report, plot_allan, print_allan
 from .cmd_analyze import analyze_report, plot_analyze, print_analyze
+from .cmd_export import EXIT_REFUSED, add_export_parser, export_command
 from .cmd_info import info_report, print_info
 from .cmd_jitter import jitter_report, print_jitter
+from .export import TermNotIdentified
 from .plot import PlotError, check_plot_path
 from .reader import RecordingError
 from .series import SeriesError
@@ -108,6 +110,7 @@ def build_parser() -> argparse.ArgumentParser:
     pz.add_argument("--gauss-markov", action="store_true",
                     help="also consider a first-order Gauss-Markov bias (sigma, correlation "
                          "time) besides the five IEEE 952 terms")
+    add_export_parser(sub)
     return p
 
 
@@ -119,6 +122,9 @@ def _run(args: argparse.Namespace) -> None:
     if args.command == "info":
         doc = info_report(args.file)
         _emit_json(doc) if args.json else print_info(doc)
+        return
+    if args.command == "export":
+        export_command(args)
         return
     if args.command == "jitter":
         doc = jitter_report(args.file, args.time_column, args.rate)
@@ -166,6 +172,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     except UsageError as e:
         print(f"imulog: {e}", file=sys.stderr)
         return 2
+    except TermNotIdentified as e:  # export: a term the format needs is not identified
+        print(f"imulog: {e}", file=sys.stderr)
+        return EXIT_REFUSED
     except (RecordingError, textio.TextDataError, InputError, PlotError, SeriesError,
             GridError) as e:
         print(f"imulog: {e}", file=sys.stderr)
