@@ -108,10 +108,18 @@ def build_parser() -> argparse.ArgumentParser:
     pz.add_argument("--gauss-markov", action="store_true",
                     help="also consider a first-order Gauss-Markov bias (sigma, correlation "
                          "time) besides the five IEEE 952 terms")
+    from . import cmd_report  # the report command keeps its options with it
+
+    cmd_report.add_parser(sub)
     return p
 
 
 def _run(args: argparse.Namespace) -> None:
+    if args.command == "report":  # checks its --out folder and matplotlib before any work
+        from .cmd_report import run as run_report
+
+        run_report(args)
+        return
     if getattr(args, "plot", None):  # output paths and optional packages before any work
         check_output_path(args.plot, "--plot")
         check_plot_path(args.plot)
