@@ -2,15 +2,14 @@
 
 from __future__ import annotations
 
-import base64
 import math
 import sys
-from html.parser import HTMLParser
 from pathlib import Path
 
 import numpy as np
 import pytest
 import recwriter as W
+from reportpage import Page, check_figures, check_offline, check_terms
 
 from imulog import cli
 from imulog.cliutil import UsageError
@@ -21,73 +20,6 @@ from imulog.cmd_report import REPORT_NAME, interval_view, make_report
 from imulog.report import build_html, eng_forms
 
 HOSTILE = '<script>alert("x")</script>&amp;\x1b[2J'
-G0 = 9.80665
-DEG = 180.0 / math.pi
-
-#: Hand-written factors from the JSON's U-based value to the page's headline unit.
-HEADLINE = {
-    "rad/s": {"Q": (DEG, "deg"), "N": (DEG * 60.0, "deg/√h"), "B": (DEG * 3600.0, "deg/h"),
-              "K": (DEG * 3600.0 * 60.0, "deg/h/√h"), "R": (DEG * 3600.0 * 3600.0, "deg/h²")},
-    "m/s^2": {"Q": (1.0, "m/s"), "N": (60.0, "m/s/√h"), "B": (1e6 / G0, "µg"),
-              "K": (3600.0 * 60.0, "m/s/h^1.5"), "R": (3600.0 * 1e6 / G0, "µg/h")},
-}
-
-
-class Page(HTMLParser):
-    """What a test needs from the page: tags, figures, text, and the terms table's cells."""
-
-    def __init__(self, text: str) -> None:
-        super().__init__(convert_charrefs=True)
-        self.tags: list[tuple[str, dict[str, str | None]]] = []
-        self.figures: dict[str, dict[str, str | None]] = {}
-        # each <tr> with data-* attributes: those, each classed cell's text by its class, and
-        # every cell's text in order under "cells"
-        self.rows: list[dict] = []
-        self.text: list[str] = []
-        self._fig: str | None = None
-        self._row: dict[str, str] | None = None
-        self._cell: str | None = None
-        self.feed(text)
-        self.close()
-
-    def handle_starttag(self, tag, attrs):
-        a = dict(attrs)
-        self.tags.append((tag, a))
-        if tag == "figure":
-            self._fig = a["id"]
-            self.figures[self._fig] = {"file": a.get("data-file")}
-        elif tag == "img" and self._fig is not None:
-            self.figures[self._fig]["src"] = a.get("src")
-        elif tag == "tr" and any(k.startswith("data-") for k in a):
-            self._row = {k: v or "" for k, v in a.items()}
-            self._row["cells"] = []
-        elif tag == "td" and self._row is not None:
-            self._cell = (a.get("class") or "").replace("num", "").strip() or "-"
-            self._row[self._cell] = ""
-            self._row["cells"].append("")
-
-    def handle_endtag(self, tag):
-        if tag == "figure":
-            self._fig = None
-        elif tag == "tr" and self._row is not None:
-            self.rows.append(self._row)
-            self._row = None
-        elif tag == "td":
-            self._cell = None
-
-    def handle_data(self, data):
-        self.text.append(data)
-        if self._row is not None and self._cell:
-            self._row[self._cell] += data
-            self._row["cells"][-1] += data
-
-
-def _close(shown: str, expect: float) -> bool:
-    """``shown`` (4 significant digits) is ``expect`` to the printed precision."""
-    half = 0.5 * 10.0 ** (math.floor(math.log10(abs(expect))) - 3)
-    return abs(float(shown) - expect) <= half * (1 + 1e-9)
-
-
 @pytest.fixture(scope="module")
 def made(tmp_path_factory):
     tmp = tmp_path_factory.mktemp("report")
@@ -104,56 +36,25 @@ def test_every_figure_is_embedded_and_beside_the_page(made):
     _, out, r, page = made
     keys = {"fig-jitter-0", "fig-jitter-1", "fig-adev-0", "fig-adev-1", "fig-temperature"}
     assert set(page.figures) == keys
-    pngs = sorted(p.name for p in out.glob("*.png"))
-    assert pngs == sorted(f["file"] for f in page.figures.values())
-    assert sorted(Path(f).name for f in r["figures"]) == pngs
-    for f in page.figures.values():
-        src = f["src"]
-        assert src.startswith("data:image/png;base64,")
-        png = base64.b64decode(src.split(",", 1)[1], validate=True)
-        assert png[:8] == b"\x89PNG\r\n\x1a\n"
-        assert png == (out / f["file"]).read_bytes()
+    check_figures(page, out)
+    assert sorted(Path(f).name for f in r["figures"]) == sorted(p.name for p in out.glob("*.png"))
     assert not list(out.glob(".*"))  # no partial file left
 
 
 def test_page_needs_no_network(made):
-    _, _, _, page = made
-    names = {t for t, _ in page.tags}
-    assert not names & {"script", "link", "iframe", "object", "embed"}
-    for _, a in page.tags:
-        for k in ("src", "href"):
-            if a.get(k) is not None:
-                assert a[k].startswith(("data:", "#")), a[k]
+    check_offline(made[3])
 
 
 def test_terms_table_is_analyze_to_the_printed_precision(made):
     rec, _, _, page = made
     an = analyze_report(str(rec))
-    rows = {(r["data-sensor-id"], r["data-axis"], r["data-term"]): r for r in page.rows
-            if "data-term" in r}
-    assert len(rows) == 5 * len(an["axes"])
-    identified = 0
-    for a in an["axes"]:
-        for k, t in a["terms"].items():
-            row = rows[(str(a["sensor_id"]), a["name"], k)]
-            f, unit = HEADLINE[a["unit"]][k]
-            assert row["unit"] == unit
-            if not t["identified"]:
-                assert row["value"] == "–" and row["status"].startswith("not identified: ")
-                continue
-            identified += 1
-            assert _close(row["value"], t["value"] * f)
-            for level in ("ci68", "ci95"):
-                lo, hi = row[level].strip("[]").split(", ")
-                assert _close(lo, t[level][0] * f)
-                assert hi == "unbounded" if t[level][1] is None else _close(hi, t[level][1] * f)
-    assert identified >= len(an["axes"])  # white noise on every axis at least
+    assert check_terms(page, an) >= len(an["axes"])  # white noise on every axis at least
 
 
 def test_summary_and_jitter_numbers_are_info_and_jitter(made):
     rec, _, _, page = made
     info, jit = info_report(str(rec)), jitter_report(str(rec))
-    rows = {r["data-row"]: r["cells"] for r in page.rows if "data-row" in r}
+    rows = page.labelled()
     si, sj = info["sensors"], jit["sensors"]
     assert rows["chip"] == [s["chip"] for s in si]
     assert rows["samples"] == [str(s["samples"]) for s in si]
