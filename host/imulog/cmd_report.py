@@ -50,7 +50,8 @@ REPORT_NAME = "report.html"
 #: read-offs); B has no such τ and is read at the model's minimum (``terms.B.tau_s``).
 READ_TAU_S = {"Q": 3.0**0.5, "N": 1.0, "K": 3.0, "R": 2.0**0.5}
 
-EXAMPLE = "example: imulog report run.imlog --out run-report/   (then open run-report/report.html)"
+EXAMPLE = ("example:\n  imulog report run.imlog --out run-report/   "
+           "# then open run-report/report.html")
 
 
 def prepare_out_dir(out_dir: str, force: bool) -> str:
@@ -64,7 +65,10 @@ def prepare_out_dir(out_dir: str, force: bool) -> str:
     """
     if os.path.exists(out_dir) and not os.path.isdir(out_dir):
         raise UsageError(f"--out {out_dir}: not a directory")
-    os.makedirs(out_dir, exist_ok=True)
+    try:
+        os.makedirs(out_dir, exist_ok=True)
+    except OSError as e:
+        raise UsageError(f"--out {out_dir}: cannot create it: {e.strerror or e}") from None
     if not os.access(out_dir, os.W_OK | os.X_OK):
         raise UsageError(f"--out {out_dir}: not writable")
     page = os.path.join(out_dir, REPORT_NAME)
@@ -279,10 +283,10 @@ def make_report(path: str | list[str], out_dir: str, *, force: bool = False,
 def add_parser(sub: Any) -> None:
     """Register ``report`` on the subparsers ``sub`` of the ``imulog`` parser."""
     p = sub.add_parser("report", help="one-page HTML report with figures (needs matplotlib)",
-                       description="Write DIR/report.html (figures embedded, PNGs beside it): "
-                                   "run summary, timing, Allan deviation and noise terms with "
+                       description="Write DIR/report.html (figures embedded, PNGs beside it):\n"
+                                   "run summary, timing, Allan deviation and noise terms with\n"
                                    "intervals in engineering units, warnings, temperature.",
-                       epilog=EXAMPLE)
+                       epilog=EXAMPLE, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("file", nargs="+", help="a recording; several segment files of one "
                                            "recording, or a directory of them, are one recording")
     p.add_argument("--out", required=True, metavar="DIR",
