@@ -78,7 +78,8 @@ def _source(files: list[str]) -> str | list[str]:
 
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser (used by :func:`main` and the docs)."""
-    p = Parser(prog="imulog", description="Read and analyse imulog IMU recordings.")
+    p = Parser(prog="imulog", description="Read and analyse imulog IMU recordings.",
+               epilog=_TOP_EXAMPLE, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--version", action="version", version=f"imulog {__version__}")
     sub = p.add_subparsers(dest="command", required=True, metavar="COMMAND")
 
@@ -114,7 +115,26 @@ def build_parser() -> argparse.ArgumentParser:
     from . import cmd_report  # the report command keeps its options with it
 
     cmd_report.add_parser(sub)
+    for name, sp in sub.choices.items():
+        if name in _EXAMPLES and not sp.epilog:
+            sp.epilog = _EXAMPLES[name]
+            sp.formatter_class = argparse.RawDescriptionHelpFormatter
     return p
+
+
+#: The example each subcommand's --help ends with (export and report carry their own).
+_EXAMPLES = {
+    "info": "example:\n  imulog info run.imlog     # or a directory of segments: imulog info runs/",
+    "jitter": "example:\n  imulog jitter run.imlog --json   # rate, clock error, bound, losses",
+    "allan": ("examples:\n  imulog allan run.imlog --sensor gyro --plot gyro-adev.png\n"
+              "  imulog allan table.csv --time-column 0 --columns 1,2,3 --unit deg/s"),
+    "analyze": ("examples:\n  imulog analyze run.imlog   # the terms with 68/95 % intervals\n"
+                "  imulog analyze run.imlog --json > terms.json\n"
+                "  imulog export terms.json --format kalibr --out imu.yaml"),
+}
+_TOP_EXAMPLE = ("typical use:\n  imulog info run.imlog && imulog jitter run.imlog && "
+                "imulog analyze run.imlog\n  imulog report run.imlog --out report/\n"
+                "'imulog COMMAND --help' shows each command's options and an example.")
 
 
 def _run(args: argparse.Namespace) -> None:

@@ -236,3 +236,23 @@ def test_bad_files(capsys, tmp_path, recfile):
     (tmp_path / "r.csv").write_text("1,2\n3\n")
     rc, _, err = run(capsys, "allan", str(tmp_path / "r.csv"), "--rate", "10")
     assert rc == 1 and "line 2 has 1 columns" in err
+
+
+def test_every_subcommand_help_ends_with_an_example() -> None:
+    """imulog --help and each subcommand's --help show a runnable example."""
+    import contextlib
+    import io
+
+    from imulog.cli import build_parser, main
+
+    top = io.StringIO()
+    with contextlib.redirect_stdout(top):
+        assert main(["--help"]) == 0
+    assert "typical use:" in top.getvalue() and "imulog analyze run.imlog" in top.getvalue()
+    sub = next(a for a in build_parser()._actions if a.dest == "command")
+    for name in sub.choices:
+        out = io.StringIO()
+        with contextlib.redirect_stdout(out):
+            assert main([name, "--help"]) == 0
+        text = out.getvalue()
+        assert "example" in text and f"imulog {name} " in text, name
