@@ -143,6 +143,9 @@ class Term:
     upper95 : float or None
         For a term not selected: one-sided 95 % upper limit when it is added to the selected
         model, √(ĉ + 1.645 σ_Wald(c)) with c = value² (U·s^unit_power); None otherwise.
+    needed_s : float or None
+        For a rising term (K, R) whose reason is "the record is too short": the record length
+        at which a term of its best-fit size would be selected, s; None otherwise.
     """
 
     name: str
@@ -153,6 +156,7 @@ class Term:
     reason: str
     unit_power: float | None
     upper95: float | None = None
+    needed_s: float | None = None
 
 
 @dataclass(frozen=True)
@@ -649,7 +653,7 @@ def fit_noise(tau_s: np.ndarray, avar: np.ndarray, edf: np.ndarray, *, n_samples
                       f"(a term of its best-fit size, {math.sqrt(ca[i][j]):.3g}, would then be "
                       f"selected; now {gains})")
         result_terms[name] = Term(name, None, None, None, False, reason, UNIT_POWER[name],
-                                  upper95=upper)
+                                  upper95=upper, needed_s=None if z < 1.0 else need)
     for name in TERMS:
         if name not in cols:
             result_terms[name] = Term(name, None, None, None, False,

@@ -40,6 +40,7 @@ __all__ = [
     "GapPolicy",
     "Series",
     "SeriesError",
+    "Temperature",
     "from_array",
     "from_recording",
     "runs_from_seq",
@@ -65,6 +66,29 @@ UNITS: dict[str, dict[str, float]] = {
 
 class SeriesError(ValueError):
     """The samples cannot make the requested series; the message is one line."""
+
+
+@dataclass(frozen=True)
+class Temperature:
+    """The board temperature a recording carries (TEMP records of a sensor with ``has_temp``).
+
+    Attributes
+    ----------
+    t_s : ndarray of float64 (n,)
+        Record times, s from the series' first analysed sample (the same CLOCK_MONOTONIC as the
+        samples' stamps).
+    temp_c : ndarray of float64 (n,)
+        Temperature, °C (``raw · temp_scale``).
+    source : str
+        Which register: ``"FXAS21002C (gyro) TEMP"``.
+    resolution_c : float
+        One count, °C.
+    """
+
+    t_s: np.ndarray
+    temp_c: np.ndarray
+    source: str
+    resolution_c: float
 
 
 @dataclass(frozen=True)
@@ -110,6 +134,11 @@ class Series:
     input_type : str
         ``"rate"`` (samples of a rate, the default) or ``"phase"`` (integrated samples, e.g. angle
         in U·s; tables only).
+    seq_runs : ndarray of int64, shape (G, 2), or None
+        Recordings: [first, last + 1) seq of every run of consecutive seq recorded (before a
+        ``"longest"`` selection or an interpolation); with policy ``"aware"`` row r is ``runs[r]``.
+    temperature : Temperature or None
+        Recordings with TEMP records: the board temperature over the record.
     """
 
     label: str
@@ -130,6 +159,8 @@ class Series:
     sensor: SensorInfo | None = None
     notes: list[str] = field(default_factory=list)
     input_type: str = "rate"
+    seq_runs: np.ndarray | None = None
+    temperature: Temperature | None = None
 
     @property
     def n(self) -> int:
@@ -363,6 +394,7 @@ def from_recording(rec: Recording, sensor: int | str | SensorInfo, *,
         raise SeriesError(f"{label} has {seq.size} samples; too few for this analysis")
     notes: list[str] = []
     rate, source = _choose_rate(rec, s, t_ns, seq, flags, rate_hz, notes)
+    t_first_ns, seq_min = int(t_ns[int(np.argmin(seq))]), int(seq.min())
     del t_ns, flags
     if seq.size > 1 and not np.all(seq[1:] > seq[:-1]):
         useq, idx = np.unique(seq, return_index=True)
@@ -379,8 +411,13 @@ def from_recording(rec: Recording, sensor: int | str | SensorInfo, *,
     runs = runs_from_seq(seq)
     recorded = int(seq.size)
     missing = int(seq[-1] - seq[0] + 1 - recorded)
+    seq_runs = np.column_stack((seq[runs[:, 0]], seq[runs[:, 1] - 1] + 1)).astype(np.int64)
+    first = int(seq[int(runs[int(np.argmax(runs[:, 1] - runs[:, 0])), 0])]) \
+        if policy == "longest" else int(seq[0])
+    temp = _temperature(rec, s, t_first_ns + round((first - seq_min) * 1e9 / rate))
     common = dict(label=label, unit=out_unit, axes=axes, rate_hz=rate, rate_source=source,
-                  samples_recorded=recorded, gaps=len(runs) - 1, sensor=s, notes=notes)
+                  samples_recorded=recorded, gaps=len(runs) - 1, sensor=s, notes=notes,
+                  seq_runs=seq_runs, temperature=temp)
     if len(runs) == 1:
         return Series(values=raw[:, :n_axes], scale=scale, runs=runs, policy="whole",
                       seq_first=int(seq[0]), seq_last=int(seq[-1]), **common)
@@ -414,6 +451,20 @@ def from_recording(rec: Recording, sensor: int | str | SensorInfo, *,
     return Series(values=filled, scale=scale, runs=np.array([[0, full.size]], dtype=np.int64),
                   policy="interpolate", filled=missing, seq_first=int(seq[0]),
                   seq_last=int(seq[-1]), **common)
+
+
+def _temperature(rec: Recording, sensor: SensorInfo, t0_ns: int) -> Temperature | None:
+    """The board temperature for a series whose first analysed sample is at ``t0_ns``: the TEMP
+    records of ``sensor`` if it has them, else of the recording's first sensor that has; None
+    when there are none."""
+    src = sensor if sensor.has_temp else next((x for x in rec.sensors if x.has_temp), None)
+    if src is None:
+        return None
+    t_ns, temp_c = rec.temps_c(src)
+    if t_ns.size == 0:
+        return None
+    return Temperature(t_s=(t_ns - t0_ns) * 1e-9, temp_c=temp_c,
+                       source=f"{src.chip} ({src.name}) TEMP", resolution_c=abs(src.temp_scale))
 
 
 def from_array(values: np.ndarray, rate_hz: float, *, label: str,
