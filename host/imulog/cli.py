@@ -5,7 +5,7 @@ Each subcommand is a thin wrapper around an importable function returning a JSON
 :func:`imulog.cmd_analyze.analyze_report`); the analysis itself lives in the library modules
 (:mod:`imulog.series`, :mod:`imulog.analysis`, :mod:`imulog.noise`, :mod:`imulog.ci`). Errors are
 one line on stderr, ``imulog: <message>``; exit status 0 success, 1 bad input file (or data unfit
-for the request), 2 usage error.
+for the request), 2 usage error, 3 ``analyze --strict`` and a validity check warned.
 """
 
 from __future__ import annotations
@@ -33,6 +33,7 @@ from .cmd_jitter import jitter_report, print_jitter
 from .plot import PlotError, check_plot_path
 from .reader import RecordingError
 from .series import SeriesError
+from .validity import ValidityError
 
 __all__ = ["InputError", "UsageError", "allan_report", "analyze_report", "info_report",
            "jitter_report", "main"]
@@ -108,6 +109,9 @@ def build_parser() -> argparse.ArgumentParser:
     pz.add_argument("--gauss-markov", action="store_true",
                     help="also consider a first-order Gauss-Markov bias (sigma, correlation "
                          "time) besides the five IEEE 952 terms")
+    pz.add_argument("--strict", action="store_true",
+                    help="exit with status 3 when a validity check warns (the run was not a "
+                         "static, stable, complete record); the report is still written")
     return p
 
 
@@ -137,6 +141,10 @@ def _run(args: argparse.Namespace) -> None:
         plot(doc, args.plot)
         doc["plot"] = args.plot
     _emit_json(doc) if args.json else show(doc)
+    if getattr(args, "strict", False) and doc.get("checks"):
+        kinds = sorted({c["check"] for c in doc["checks"]})
+        raise ValidityError(f"{args.file}: {len(doc['checks'])} validity warning(s) "
+                            f"({', '.join(kinds)}) and --strict; see the warnings above")
 
 
 def _emit_json(doc: dict[str, Any]) -> None:
@@ -148,7 +156,8 @@ def _emit_json(doc: dict[str, Any]) -> None:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """Run the CLI; returns the exit status (0 ok, 1 bad input, 2 usage)."""
+    """Run the CLI; returns the exit status (0 ok, 1 bad input, 2 usage, 3 a validity check
+    warned under ``analyze --strict``)."""
     parser = build_parser()
     try:
         try:
@@ -166,6 +175,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     except UsageError as e:
         print(f"imulog: {e}", file=sys.stderr)
         return 2
+    except ValidityError as e:
+        sys.stdout.flush()
+        print(f"imulog: {e}", file=sys.stderr)
+        return 3
     except (RecordingError, textio.TextDataError, InputError, PlotError, SeriesError,
             GridError) as e:
         print(f"imulog: {e}", file=sys.stderr)

@@ -2,7 +2,8 @@
 
 The numbers come from :func:`imulog.analysis.analyze` in the axis unit U (SI by default); this
 module builds the JSON-ready document (values in U-based units, docs/cli.md) and prints it with
-engineering units (:mod:`imulog.units`).
+engineering units (:mod:`imulog.units`). The validity checks (:mod:`imulog.validity`) run on
+every analysis: their warnings are the document's ``checks`` and mark the axes they concern.
 """
 
 from __future__ import annotations
@@ -20,6 +21,7 @@ from .noise import basis
 from .plot import Curve, Panel, plot_adev
 from .safe import finite_or_none as _num
 from .simnoise import gm_avar
+from .validity import STATIC_CHECKS, check_recording
 
 __all__ = ["analyze_report", "plot_analyze", "print_analyze"]
 
@@ -65,13 +67,16 @@ def analyze_report(path: str | list[str], sensor: str | None = None, per_decade:
                    columns: Sequence[int | str] | None = None,
                    psd: bool = False, gauss_markov: bool = False) -> dict[str, Any]:
     """What ``imulog analyze`` prints, as a JSON-ready dict (fields in docs/cli.md)."""
-    out: dict[str, Any] = {"file": path, "sensors": [], "axes": []}
-    for s in load_series(path, sensor=sensor, rate_hz=rate_hz, unit=unit, gaps=gaps,
-                         time_column=time_column, columns=columns):
+    out: dict[str, Any] = {"file": path, "sensors": [], "axes": [], "checks": []}
+    series = load_series(path, sensor=sensor, rate_hz=rate_hz, unit=unit, gaps=gaps,
+                         time_column=time_column, columns=columns)
+    analysed = []
+    for s in series:
         try:
             axes, notes = analyze(s, per_decade, taus, psd=psd, gauss_markov=gauss_markov)
         except GridError as e:
             raise InputError(str(e)) from None
+        analysed.append(axes)
         d = series_dict(s)
         d["notes"].extend(notes)
         out["sensors"].append(d)
@@ -103,7 +108,24 @@ def analyze_report(path: str | list[str], sensor: str | None = None, per_decade:
                          "n_terms": ad.n_terms.tolist()},
                 "warnings": list(a.warnings),
             })
+    checks = check_recording(series, analysed)
+    out["checks"] = [c.as_dict() for c in checks]
+    for ax in out["axes"]:
+        ax["valid"] = not any(c.concerns(ax["sensor"], ax["name"]) for c in checks)
     return out
+
+
+def _concern(c: dict[str, Any], sensor: str | None, axis: str) -> bool:
+    return c["sensor"] == sensor and c["axis"] in (None, axis)
+
+
+def _mark(r: dict[str, Any], a: dict[str, Any]) -> str:
+    """What follows each term of an axis a validity check warned about."""
+    if a.get("valid", True):
+        return ""
+    static = any(c["check"] in STATIC_CHECKS and _concern(c, a["sensor"], a["name"])
+                 for c in r.get("checks", []))
+    return "  (run not static: see warnings)" if static else "  (see warnings)"
 
 
 def _eng(term: str, value: float | None, unit: str) -> str:
@@ -121,8 +143,12 @@ def print_analyze(r: dict[str, Any]) -> None:
               f"{s['rate_hz']:.6f} Hz ({s['rate_source']}), unit {s['unit']}")
         for note in s["notes"]:
             print(f"  note: {note}")
+        for c in r.get("checks", []):
+            if c["sensor"] == s["name"]:
+                print(f"  warning: {c['message']}")
         for a in (x for x in r["axes"] if x["sensor_id"] == s["sensor_id"]):
             u = a["unit"]
+            mark = _mark(r, a)
             bv, bu = U.display_rate(a["bias"]["value"], u)
             print(f"  axis {a['name']}:  bias {bv:.6g} {bu}")
             for k in U.TERMS:
@@ -139,7 +165,7 @@ def print_analyze(r: dict[str, Any]) -> None:
                        + (f"{hi95 * f:.4g}]" if hi95 is not None else "unbounded]"))
                 alt = "  ".join(f"= {v:.4g} {un}" for v, un in forms[1:2])
                 where = f"  at tau {t['tau_s']:.3g} s" if k == "B" and t.get("tau_s") else ""
-                print(f"{label} {forms[0][0]:.4g} {forms[0][1]}  {rng}  {alt}{where}")
+                print(f"{label} {forms[0][0]:.4g} {forms[0][1]}  {rng}  {alt}{where}{mark}")
             gm = a.get("gauss_markov")
             if gm is not None:
                 sg, tc = gm["sigma"], gm["tau_c"]
@@ -148,7 +174,7 @@ def print_analyze(r: dict[str, Any]) -> None:
                     print(f"    GM Gauss–Markov bias      σ {v:.4g} {un}, correlation time "
                           f"{tc['value']:.4g} s  (σ 68 % [{sg['ci68'][0] * v / sg['value']:.4g}"
                           f", {_hi(sg['ci68'][1], v / sg['value'])}]; T_c 68 % "
-                          f"[{tc['ci68'][0]:.4g}, {_hi(tc['ci68'][1], 1.0)}] s)")
+                          f"[{tc['ci68'][0]:.4g}, {_hi(tc['ci68'][1], 1.0)}] s){mark}")
                 else:
                     print(f"    GM Gauss–Markov bias      not identified: {sg['reason']}")
             rd = a["readings"]
