@@ -17,7 +17,7 @@ The pipeline for one axis (one float64 phase array alive at a time):
 
 from __future__ import annotations
 
-from collections.abc import Iterator, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -281,9 +281,14 @@ def model_alpha(fit: Any, tau_s: np.ndarray) -> np.ndarray:
 
 
 def analyze(series: Series, per_decade: int = 10, taus: Sequence[float] | None = None,
-            psd: bool = False, gauss_markov: bool = False
+            psd: bool = False, gauss_markov: bool = False,
+            phase_hook: Callable[[int, np.ndarray, float], None] | None = None
             ) -> tuple[list[AxisAnalysis], list[str]]:
     """ADEV with intervals, the noise-term fit and the readings for every axis of ``series``.
+
+    ``phase_hook(k, theta, mean)``, if given, sees each axis' phase θ (stored units · s, mean
+    removed) and mean while it exists (e.g. :class:`imulog.validity.BlockMeans`, which takes
+    block sums from it instead of another pass over the samples).
 
     Returns
     -------
@@ -294,6 +299,8 @@ def analyze(series: Series, per_decade: int = 10, taus: Sequence[float] | None =
     prun = phase_runs(series)
     axes = []
     for k, theta, mean in _phases(series):
+        if phase_hook is not None:
+            phase_hook(k, theta, mean)
         ad = _axis(series, k, theta, mean, m, prun)
         warnings = list(ad.notes)
         fit = no_fit = None

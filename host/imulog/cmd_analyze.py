@@ -21,7 +21,7 @@ from .noise import basis
 from .plot import Curve, Panel, plot_adev
 from .safe import finite_or_none as _num
 from .simnoise import gm_avar
-from .validity import STATIC_CHECKS, check_recording
+from .validity import STATIC_CHECKS, BlockMeans, check_recording
 
 __all__ = ["analyze_report", "plot_analyze", "print_analyze"]
 
@@ -70,13 +70,16 @@ def analyze_report(path: str | list[str], sensor: str | None = None, per_decade:
     out: dict[str, Any] = {"file": path, "sensors": [], "axes": [], "checks": []}
     series = load_series(path, sensor=sensor, rate_hz=rate_hz, unit=unit, gaps=gaps,
                          time_column=time_column, columns=columns)
-    analysed = []
+    analysed, blocks = [], []
     for s in series:
+        bm = BlockMeans(s) if s.input_type == "rate" else None
         try:
-            axes, notes = analyze(s, per_decade, taus, psd=psd, gauss_markov=gauss_markov)
+            axes, notes = analyze(s, per_decade, taus, psd=psd, gauss_markov=gauss_markov,
+                                  phase_hook=bm)
         except GridError as e:
             raise InputError(str(e)) from None
         analysed.append(axes)
+        blocks.append(bm)
         d = series_dict(s)
         d["notes"].extend(notes)
         out["sensors"].append(d)
@@ -108,7 +111,7 @@ def analyze_report(path: str | list[str], sensor: str | None = None, per_decade:
                          "n_terms": ad.n_terms.tolist()},
                 "warnings": list(a.warnings),
             })
-    checks = check_recording(series, analysed)
+    checks = check_recording(series, analysed, blocks=blocks)
     out["checks"] = [c.as_dict() for c in checks]
     for ax in out["axes"]:
         ax["valid"] = not any(c.concerns(ax["sensor"], ax["name"]) for c in checks)

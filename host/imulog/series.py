@@ -26,7 +26,7 @@ and ``rate_source`` says which.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Literal
 
 import numpy as np
@@ -389,6 +389,7 @@ def from_recording(rec: Recording, sensor: int | str | SensorInfo, *,
     label = f"{rec.name}: sensor {s.sensor_id} ({s.chip})"
     out_unit, factor = unit_factor(s.unit, unit)
     cols = rec.columns(s, ("seq", "t_ns", "raw", "flags"))
+    temps = _temp_records(rec, s)
     seq, t_ns, raw, flags = cols["seq"], cols["t_ns"], cols["raw"], cols["flags"]
     if seq.size < min_samples:
         raise SeriesError(f"{label} has {seq.size} samples; too few for this analysis")
@@ -414,7 +415,8 @@ def from_recording(rec: Recording, sensor: int | str | SensorInfo, *,
     seq_runs = np.column_stack((seq[runs[:, 0]], seq[runs[:, 1] - 1] + 1)).astype(np.int64)
     first = int(seq[int(runs[int(np.argmax(runs[:, 1] - runs[:, 0])), 0])]) \
         if policy == "longest" else int(seq[0])
-    temp = _temperature(rec, s, t_first_ns + round((first - seq_min) * 1e9 / rate))
+    temp = None if temps is None else replace(
+        temps, t_s=temps.t_s - (t_first_ns + round((first - seq_min) * 1e9 / rate)) * 1e-9)
     common = dict(label=label, unit=out_unit, axes=axes, rate_hz=rate, rate_source=source,
                   samples_recorded=recorded, gaps=len(runs) - 1, sensor=s, notes=notes,
                   seq_runs=seq_runs, temperature=temp)
@@ -453,17 +455,19 @@ def from_recording(rec: Recording, sensor: int | str | SensorInfo, *,
                   seq_last=int(seq[-1]), **common)
 
 
-def _temperature(rec: Recording, sensor: SensorInfo, t0_ns: int) -> Temperature | None:
-    """The board temperature for a series whose first analysed sample is at ``t0_ns``: the TEMP
-    records of ``sensor`` if it has them, else of the recording's first sensor that has; None
-    when there are none."""
+def _temp_records(rec: Recording, sensor: SensorInfo) -> Temperature | None:
+    """The board temperature for ``sensor``, times still in CLOCK_MONOTONIC s: the TEMP records
+    of ``sensor`` if it has them, else of the recording's first sensor that has; None when there
+    are none. All TEMP records are gathered once per recording (``temps()`` caches them)."""
     src = sensor if sensor.has_temp else next((x for x in rec.sensors if x.has_temp), None)
     if src is None:
         return None
-    t_ns, temp_c = rec.temps_c(src)
-    if t_ns.size == 0:
+    t = rec.temps()
+    t = t[t["sensor_id"] == src.sensor_id]
+    if t.size == 0:
         return None
-    return Temperature(t_s=(t_ns - t0_ns) * 1e-9, temp_c=temp_c,
+    return Temperature(t_s=t["t_mono_ns"].astype(np.float64) * 1e-9,
+                       temp_c=t["raw"].astype(np.float64) * src.temp_scale,
                        source=f"{src.chip} ({src.name}) TEMP", resolution_c=abs(src.temp_scale))
 
 

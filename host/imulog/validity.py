@@ -36,6 +36,7 @@ from .series import Series
 __all__ = [
     "ALPHA",
     "CHECKS",
+    "BlockMeans",
     "Check",
     "ValidityError",
     "WindowGrid",
@@ -51,6 +52,7 @@ __all__ = [
     "normal_limit",
     "repeat_runs",
     "running_excursions",
+    "smooth_temperature",
     "t_limit",
     "temperature_slope",
     "window_grid",
@@ -217,13 +219,14 @@ def repeat_runs(x: np.ndarray, breaks: np.ndarray | None = None, alpha: float = 
                 ) -> tuple[np.ndarray, np.ndarray, int]:
     """Runs of identical consecutive samples longer than the noise explains.
 
-    A sample equals its predecessor with probability p (estimated: the share of zero first
-    differences); a zero difference is followed by another with probability q (estimated: the
-    share of zero differences whose successor is zero too, add-one smoothed), which holds
-    whatever the noise distribution and the data's correlation. A run of r zero differences then
-    starts at a given sample with probability ≈ p·q^(r−1); the limit is the shortest r at which
-    the expected number of such runs in the record is below ``alpha``. p and q are estimated
-    twice, the second time without the runs the first pass flagged.
+    A sample equals its predecessor with probability p = Σ_v P(v)² (estimated: the share of zero
+    first differences). r + 1 equal samples in a row have probability Σ_v P(v)^(r+1) ≤
+    p·q^(r−1) with q the largest P(v): max P(v) ≤ √p always, and ≈ √2·p for a rounded normal
+    variable of σ ≳ 1 count. q is min(√p, √2·p), or the measured share of zero differences
+    followed by another (add-one smoothed) when that is larger, as it is when successive samples
+    are correlated (e.g. behind a digital low-pass filter). The limit is the shortest run whose
+    expected number in the record is below ``alpha``. p and q are estimated twice, the second
+    time without the runs the first pass flagged.
 
     Parameters
     ----------
@@ -279,7 +282,7 @@ def _long_runs(idx: np.ndarray, n_diff: int, alpha: float) -> tuple[np.ndarray, 
         if nz == 0:
             break
         p = nz / n
-        q = (nz - int((~flagged).sum()) + 1) / (nz + 1)
+        q = max((nz - int((~flagged).sum()) + 1) / (nz + 1), min(math.sqrt(2.0) * p, math.sqrt(p)))
         if q >= 1.0 or p >= 1.0:
             return none
         need = 1 + math.ceil(math.log(alpha / (n * p)) / math.log(q))
@@ -311,6 +314,24 @@ def temperature_slope(y: np.ndarray, temp_c: np.ndarray) -> tuple[float, float, 
     slope = float(dt @ dy) / sxx
     res = dy - slope * dt
     return slope, math.sqrt(float(res @ res) / dof / sxx), dof
+
+
+def smooth_temperature(t_s: np.ndarray, temp_c: np.ndarray, at_s: np.ndarray) -> np.ndarray:
+    """The temperature at ``at_s`` from a record of rounded readings (the FXAS21002C TEMP
+    register counts whole °C).
+
+    A reading changes where the true temperature crosses the half-way value, so with two or
+    more changes the curve is interpolated linearly between those crossings (the midpoint in
+    time of the two readings, the midpoint of their values; constant beyond the first and last).
+    The staircase of the raw readings would put each change at one instant: regressed
+    differences of the bias against it come out about half the true slope. With fewer
+    changes, the readings themselves are interpolated.
+    """
+    t, v = np.asarray(t_s, np.float64), np.asarray(temp_c, np.float64)
+    ch = np.flatnonzero(np.diff(v) != 0)
+    if ch.size < 2:
+        return np.interp(at_s, t, v)
+    return np.interp(at_s, 0.5 * (t[ch] + t[ch + 1]), 0.5 * (v[ch] + v[ch + 1]))
 
 
 # ---------------------------------------------------------------------------------------------
@@ -375,6 +396,29 @@ def _block_means(series: Series, k: int, g: WindowGrid) -> np.ndarray:
     return x.sum(axis=1, dtype=acc).astype(np.float64) * (float(series.scale[k]) / g.block)
 
 
+class BlockMeans:
+    """Block means of every axis taken from the phase the analysis makes anyway: pass an
+    instance as ``phase_hook`` to :func:`imulog.analysis.analyze`, then to
+    :func:`check_recording`. A block sum is (θ_{(j+1)b} − θ_{jb})/τ0 + b·mean, θ_k = τ0·Σ_{i<k}
+    (x_i − mean): no pass over the samples of its own."""
+
+    def __init__(self, series: Series):
+        self.series = series
+        self.grid = window_grid(series)
+        self.means: list[np.ndarray | None] = [None] * len(series.axes)
+
+    def __call__(self, k: int, theta: np.ndarray, mean: float) -> None:
+        g, s = self.grid, self.series
+        edges = theta[: g.n_blocks * g.block + 1: g.block]
+        sums = np.diff(edges) * s.rate_hz + g.block * mean
+        self.means[k] = sums * (float(s.scale[k]) / g.block)
+
+    @property
+    def complete(self) -> bool:
+        """Every axis was seen."""
+        return all(m is not None for m in self.means)
+
+
 #: Most block differences the white-noise σ is measured on (evenly spread over the record;
 #: the robust estimate's relative standard error is then ≈ 1.17/√2^16 ≈ 0.5 %).
 MAX_SIGMA_PAIRS = 1 << 16
@@ -431,15 +475,19 @@ class _Windows:
     """Window means of every axis of a series (valid windows only), their white-noise σ and
     times: what the motion, step and temperature checks share."""
 
-    def __init__(self, series: Series):
+    def __init__(self, series: Series, blocks: BlockMeans | None = None):
         self.series = series
-        self.grid = g = window_grid(series)
+        have = blocks is not None and blocks.complete
+        self.grid = g = blocks.grid if have else window_grid(series)
         nw = g.window_ok.size
         self.index = np.flatnonzero(g.window_ok)
         self.means: list[np.ndarray] = []
         self.sigma = np.zeros(len(series.axes))
         for k in range(len(series.axes)):
-            bm = _block_means(series, k, g) if g.n_blocks else np.empty(0)
+            if have:
+                bm = blocks.means[k]
+            else:
+                bm = _block_means(series, k, g) if g.n_blocks else np.empty(0)
             self.sigma[k] = _white_sigma(bm, g) / math.sqrt(g.per_window)
             self.means.append(bm[: nw * g.per_window].reshape(nw, g.per_window)
                               .mean(axis=1)[self.index])
@@ -549,7 +597,7 @@ def check_temperature(series: Series, alpha: float = ALPHA, windows: _Windows | 
     seg = np.minimum((mid / series.record_s * n_seg).astype(np.int64), n_seg - 1)
     cnt = np.bincount(seg, minlength=n_seg)
     have = cnt > 0
-    t_seg = np.bincount(seg, np.interp(mid, ts, tc), n_seg)[have] / cnt[have]
+    t_seg = np.bincount(seg, smooth_temperature(ts, tc, mid), n_seg)[have] / cnt[have]
     changed = np.flatnonzero(tc != tc[0])
     t_a = float(ts[max(int(changed[0]) - 1, 0)])
     t_b = float(ts[min(int(np.flatnonzero(tc != tc[-1])[-1]) + 1, tc.size - 1)])
@@ -691,7 +739,8 @@ def check_gaps(series: Series, analyses: Sequence[AxisAnalysis] = ()) -> list[Ch
 
 
 def check_recording(series: Sequence[Series], analyses: Sequence[Sequence[AxisAnalysis]],
-                    alpha: float = ALPHA) -> list[Check]:
+                    alpha: float = ALPHA, blocks: Sequence[BlockMeans | None] | None = None
+                    ) -> list[Check]:
     """Every validity check on every analysed series, in the order of :data:`CHECKS` per
     series.
 
@@ -703,6 +752,9 @@ def check_recording(series: Sequence[Series], analyses: Sequence[Sequence[AxisAn
         :func:`imulog.analysis.analyze`'s axes of each series, in the same order.
     alpha : float
         False-alarm probability of each statistical check per sensor.
+    blocks : sequence of BlockMeans or None, optional
+        The block means each series' analysis collected (``phase_hook``); made from the
+        samples where missing.
 
     Returns
     -------
@@ -710,11 +762,12 @@ def check_recording(series: Sequence[Series], analyses: Sequence[Sequence[AxisAn
         The warnings; empty for a clean static record.
     """
     out: list[Check] = []
-    for s, axes in zip(series, analyses, strict=True):
+    given = list(blocks) if blocks is not None else [None] * len(series)
+    for s, axes, bm in zip(series, analyses, given, strict=True):
         if s.input_type != "rate":
             out += check_record_length(s, axes)
             continue
-        w = _Windows(s)
+        w = _Windows(s, bm)
         out += check_motion(s, alpha, w)
         out += check_temperature(s, alpha, w)
         out += check_record_length(s, axes)

@@ -353,3 +353,15 @@ def test_analyze_strict_passes_a_clean_record(capsys, tmp_path):
 def test_from_array_series_has_no_recording_extras():
     s = from_array(np.zeros((10, 2)), 10.0, label="t")
     assert s.seq_runs is None and s.temperature is None
+
+
+def test_block_means_from_the_analysis_phase_equal_those_of_the_samples():
+    s = _gapped()
+    bm = V.BlockMeans(s)
+    analyze(s, phase_hook=bm)
+    assert bm.complete
+    g = V.window_grid(s)
+    for k in range(3):
+        np.testing.assert_allclose(bm.means[k], V._block_means(s, k, g), rtol=0, atol=1e-12)
+    w0, w1 = V._Windows(s), V._Windows(s, bm)
+    assert w0.sigma == pytest.approx(w1.sigma, rel=1e-9)
