@@ -121,7 +121,7 @@ def test_a_stuck_chip_is_a_stuck_axis(tmp_path):
         assert c["value"] >= 0.95 * 5 * RATE and c["threshold"] < 20
         assert 29.0 <= c["t_start_s"] <= 31.0 and 34.0 <= c["t_end_s"] <= 36.0
     r = imulog("analyze", p, "--strict")
-    assert r.returncode == 3
+    assert r.returncode == 4
     assert r.stderr.count("\n") == 1 and r.stderr.startswith("imulog: ") and "stuck_axis" in r.stderr
     assert "warning: gyro x:" in r.stdout and "(run not static: see warnings)" in r.stdout
 

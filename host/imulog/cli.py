@@ -5,7 +5,7 @@ Each subcommand is a thin wrapper around an importable function returning a JSON
 :func:`imulog.cmd_analyze.analyze_report`); the analysis itself lives in the library modules
 (:mod:`imulog.series`, :mod:`imulog.analysis`, :mod:`imulog.noise`, :mod:`imulog.ci`). Errors are
 one line on stderr, ``imulog: <message>``; exit status 0 success, 1 bad input file (or data unfit
-for the request), 2 usage error, 3 ``analyze --strict`` and a validity check warned.
+for the request), 2 usage error, 4 ``analyze --strict`` and a validity check warned.
 """
 
 from __future__ import annotations
@@ -33,7 +33,7 @@ from .cmd_jitter import jitter_report, print_jitter
 from .plot import PlotError, check_plot_path
 from .reader import RecordingError
 from .series import SeriesError
-from .validity import ValidityError
+from .validity import STRICT_EXIT, ValidityError
 
 __all__ = ["InputError", "UsageError", "allan_report", "analyze_report", "info_report",
            "jitter_report", "main"]
@@ -110,7 +110,7 @@ def build_parser() -> argparse.ArgumentParser:
                     help="also consider a first-order Gauss-Markov bias (sigma, correlation "
                          "time) besides the five IEEE 952 terms")
     pz.add_argument("--strict", action="store_true",
-                    help="exit with status 3 when a validity check warns (the run was not a "
+                    help="exit with status 4 when a validity check warns (the run was not a "
                          "static, stable, complete record); the report is still written")
     return p
 
@@ -156,7 +156,7 @@ def _emit_json(doc: dict[str, Any]) -> None:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """Run the CLI; returns the exit status (0 ok, 1 bad input, 2 usage, 3 a validity check
+    """Run the CLI; returns the exit status (0 ok, 1 bad input, 2 usage, 4 a validity check
     warned under ``analyze --strict``)."""
     parser = build_parser()
     try:
@@ -178,7 +178,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     except ValidityError as e:
         sys.stdout.flush()
         print(f"imulog: {e}", file=sys.stderr)
-        return 3
+        return STRICT_EXIT
     except (RecordingError, textio.TextDataError, InputError, PlotError, SeriesError,
             GridError) as e:
         print(f"imulog: {e}", file=sys.stderr)

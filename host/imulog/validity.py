@@ -36,6 +36,8 @@ from .series import Series
 __all__ = [
     "ALPHA",
     "CHECKS",
+    "STATIC_CHECKS",
+    "STRICT_EXIT",
     "BlockMeans",
     "Check",
     "ValidityError",
@@ -82,10 +84,13 @@ MIN_WINDOWS = 8
 TEMP_SEGMENTS = 32
 #: Median absolute deviation → standard deviation of a normal variable.
 MAD_SIGMA = 1.482602218505602
+#: Exit status of ``imulog analyze --strict`` when a check warned (distinct from every other
+#: status of the CLI: 1 bad input, 2 usage, 3 the `export` command refusing a term).
+STRICT_EXIT = 4
 
 
 class ValidityError(Exception):
-    """``analyze --strict``: a validity check warned (exit 3)."""
+    """``analyze --strict``: a validity check warned (exit :data:`STRICT_EXIT`)."""
 
 
 @dataclass(frozen=True)

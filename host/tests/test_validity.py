@@ -331,9 +331,9 @@ def test_analyze_text_prints_warnings_and_marks_terms(capsys, bumped_npy):
     assert "(run not static: see warnings)" in col1.split("readings")[0]
 
 
-def test_analyze_strict_exits_3_on_a_warning(capsys, bumped_npy):
+def test_analyze_strict_exits_4_on_a_warning(capsys, bumped_npy):
     rc, out, err = _run(capsys, "analyze", bumped_npy, "--rate", "100", "--json", "--strict")
-    assert rc == 3
+    assert rc == 4
     assert json.loads(out)["checks"]  # the report is still written
     assert err.count("\n") == 1 and err.startswith("imulog: ") and "--strict" in err
     assert "motion" in err
