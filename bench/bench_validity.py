@@ -47,11 +47,11 @@ def main() -> int:
     t_analyze = time.perf_counter() - t
     total = _median_s(lambda: V.check_recording(series, analysed, blocks=blocks), a.repeat)
     alone = _median_s(lambda: V.check_recording(series, analysed), a.repeat)
-    windows = [V._Windows(s, b) for s, b in zip(series, blocks, strict=True)]
+    windows = [V.WindowMeans(s, b) for s, b in zip(series, blocks, strict=True)]
     parts = {
         "window means and white noise, from the analysis' block means": lambda: [
-            V._Windows(s, b) for s, b in zip(series, blocks, strict=True)],
-        "window means and white noise, from the samples": lambda: [V._Windows(s)
+            V.WindowMeans(s, b) for s, b in zip(series, blocks, strict=True)],
+        "window means and white noise, from the samples": lambda: [V.WindowMeans(s)
                                                                    for s in series],
         "motion": lambda: [V.check_motion(s, windows=w) for s, w in zip(series, windows)],
         "bias_step": lambda: [V.check_bias_step(s, windows=w) for s, w in zip(series, windows)],

@@ -42,6 +42,7 @@ __all__ = [
     "Check",
     "ValidityError",
     "WindowGrid",
+    "WindowMeans",
     "check_bias_step",
     "check_gaps",
     "check_motion",
@@ -476,9 +477,11 @@ def _fmt_s(t: float) -> str:
 # ---------------------------------------------------------------------------------------------
 # The checks
 
-class _Windows:
-    """Window means of every axis of a series (valid windows only), their white-noise σ and
-    times: what the motion, step and temperature checks share."""
+class WindowMeans:
+    """What the motion, step and temperature checks share: the means of every axis over the
+    windows without a gap (``means[k]``, U), the white-noise σ of one window mean per axis
+    (``sigma``, U), and each window's start and end (``t0``, ``t1``, s from the first analysed
+    sample). Block means come from ``blocks`` when it saw every axis, else from the samples."""
 
     def __init__(self, series: Series, blocks: BlockMeans | None = None):
         self.series = series
@@ -501,10 +504,11 @@ class _Windows:
 
     @property
     def usable(self) -> bool:
+        """At least :data:`MIN_WINDOWS` windows."""
         return self.index.size >= MIN_WINDOWS
 
 
-def _excursion_check(w: _Windows, axis: str | None, means: np.ndarray, sigma: np.ndarray | float,
+def _excursion_check(w: WindowMeans, axis: str | None, means: np.ndarray, sigma: np.ndarray | float,
                      n_tests: int, what: str, unit: str, alpha: float) -> Check | None:
     exc, scale = running_excursions(means, sigma)
     if not np.all(scale > 0):
@@ -527,13 +531,13 @@ def _excursion_check(w: _Windows, axis: str | None, means: np.ndarray, sigma: np
         "record on a still, damped surface or analyse a still stretch")
 
 
-def check_motion(series: Series, alpha: float = ALPHA, windows: _Windows | None = None
+def check_motion(series: Series, alpha: float = ALPHA, windows: WindowMeans | None = None
                  ) -> list[Check]:
     """Motion: moving-window means that depart from their running median by more than k σ of
     their white noise (per axis), and for a 3-axis accelerometer the magnitude of the window-mean
     vector likewise (σ: the axes' white noise projected on the gravity direction); k keeps the
     false-alarm probability at ``alpha`` over all windows and statistics."""
-    w = windows or _Windows(series)
+    w = windows or WindowMeans(series)
     if not w.usable:
         return []
     magnitude = series.sensor is not None and series.sensor.kind == 2 and len(series.axes) == 3
@@ -550,17 +554,17 @@ def check_motion(series: Series, alpha: float = ALPHA, windows: _Windows | None 
         mag = np.sqrt(np.einsum("ij,ij->i", v, v))
         u = np.median(v, axis=0) / max(float(np.median(mag)), 1e-300)
         sig = math.sqrt(float(np.sum((u * w.sigma) ** 2)))
-        c = _excursion_check(w, None, mag, sig, n_tests, "the accelerometer's magnitude |a| of "
-                             "moving means", series.unit, alpha)
+        c = _excursion_check(w, None, mag, sig, n_tests, "moving means of the accelerometer's "
+                             "magnitude |a|", series.unit, alpha)
         out += [c] if c else []
     return out
 
 
-def check_bias_step(series: Series, alpha: float = ALPHA, windows: _Windows | None = None
+def check_bias_step(series: Series, alpha: float = ALPHA, windows: WindowMeans | None = None
                     ) -> list[Check]:
     """Bias steps: the difference of the means of :data:`STEP_WINDOWS` windows after and before
     each window boundary, beyond k times its own robust spread (:func:`mean_steps`)."""
-    w = windows or _Windows(series)
+    w = windows or WindowMeans(series)
     h = min(STEP_WINDOWS, w.index.size // 8)
     if not w.usable or h < 2:
         return []
@@ -584,13 +588,13 @@ def check_bias_step(series: Series, alpha: float = ALPHA, windows: _Windows | No
     return out
 
 
-def check_temperature(series: Series, alpha: float = ALPHA, windows: _Windows | None = None
+def check_temperature(series: Series, alpha: float = ALPHA, windows: WindowMeans | None = None
                       ) -> list[Check]:
     """Temperature drift: the bias change the recorded temperature explains (per axis,
     :func:`temperature_slope` over up to :data:`TEMP_SEGMENTS` segments), when its slope is
     beyond the Student t limit at ``alpha`` over the axes."""
     temp = series.temperature
-    w = windows or _Windows(series)
+    w = windows or WindowMeans(series)
     if temp is None or not w.usable:
         return []
     inside = (temp.t_s >= -1.0) & (temp.t_s <= series.record_s + 1.0)
@@ -689,7 +693,7 @@ def check_record_length(series: Series, analyses: Sequence[AxisAnalysis]) -> lis
         if a.fit is None:
             continue
         for name, term in a.fit.terms.items():
-            need = getattr(term, "needed_s", None)
+            need = term.needed_s
             if need is None:
                 continue
             out.append(Check(
@@ -772,7 +776,7 @@ def check_recording(series: Sequence[Series], analyses: Sequence[Sequence[AxisAn
         if s.input_type != "rate":
             out += check_record_length(s, axes)
             continue
-        w = _Windows(s, bm)
+        w = WindowMeans(s, bm)
         out += check_motion(s, alpha, w)
         out += check_temperature(s, alpha, w)
         out += check_record_length(s, axes)

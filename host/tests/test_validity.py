@@ -86,7 +86,7 @@ def _ramp_temperature(delta_c: float = 10.0) -> Temperature:
 @pytest.mark.parametrize("kind", [1, 2])
 def test_clean_static_record_gives_no_warning(kind, seed):
     s = _series(kind, seed, temperature=_ramp_temperature())  # temperature moves, bias does not
-    w = V._Windows(s)
+    w = V.WindowMeans(s)
     checks = (V.check_motion(s, windows=w) + V.check_bias_step(s, windows=w)
               + V.check_temperature(s, windows=w) + V.check_stuck(s) + V.check_saturation(s)
               + V.check_gaps(s))
@@ -104,7 +104,7 @@ def test_random_walk_under_a_temperature_ramp_is_not_taken_for_a_temperature_eff
 def test_slow_drift_is_neither_motion_nor_a_step():
     # a linear bias drift of 0.2 deg/s over the record (8x the white noise of a 1-s mean)
     s = _series(1, 0, _on(0, 0.2 * DEG * T / DUR))
-    w = V._Windows(s)
+    w = V.WindowMeans(s)
     assert V.check_motion(s, windows=w) == [] and V.check_bias_step(s, windows=w) == []
 
 
@@ -363,5 +363,5 @@ def test_block_means_from_the_analysis_phase_equal_those_of_the_samples():
     g = V.window_grid(s)
     for k in range(3):
         np.testing.assert_allclose(bm.means[k], V._block_means(s, k, g), rtol=0, atol=1e-12)
-    w0, w1 = V._Windows(s), V._Windows(s, bm)
+    w0, w1 = V.WindowMeans(s), V.WindowMeans(s, bm)
     assert w0.sigma == pytest.approx(w1.sigma, rel=1e-9)
