@@ -10,6 +10,9 @@ appears it must match a term the fit calls too short, and no other check may fir
 
 from __future__ import annotations
 
+import subprocess
+import sys
+
 import pytest
 from simrun import IMULOGD, IMUSIM, ROOT, imulog, imulog_json, run
 
@@ -124,6 +127,12 @@ def test_a_stuck_chip_is_a_stuck_axis(tmp_path):
     assert r.returncode == 4
     assert r.stderr.count("\n") == 1 and r.stderr.startswith("imulog: ") and "stuck_axis" in r.stderr
     assert "warning: gyro x:" in r.stdout and "(run not static: see warnings)" in r.stdout
+    # a reader that stops early (`| head`) does not turn the failure into success
+    proc = subprocess.Popen([sys.executable, "-m", "imulog.cli", "analyze", str(p), "--json",
+                             "--strict"], stdout=subprocess.PIPE, stderr=subprocess.DEVNULL)
+    assert proc.stdout.readline()
+    proc.stdout.close()
+    assert proc.wait(timeout=120) == 4
 
 
 def test_a_stall_is_gaps_with_what_was_excluded(tmp_path):

@@ -140,8 +140,10 @@ def _run(args: argparse.Namespace) -> None:
     if args.plot:
         plot(doc, args.plot)
         doc["plot"] = args.plot
+    # (set before the output: a reader that closes the pipe early does not hide the failure)
+    args.strict_failed = bool(getattr(args, "strict", False) and doc.get("checks"))
     _emit_json(doc) if args.json else show(doc)
-    if getattr(args, "strict", False) and doc.get("checks"):
+    if args.strict_failed:
         kinds = sorted({c["check"] for c in doc["checks"]})
         raise ValidityError(f"{args.file}: {len(doc['checks'])} validity warning(s) "
                             f"({', '.join(kinds)}) and --strict; see the warnings above")
@@ -171,7 +173,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         # The reader of our output went away (e.g. `| head`): that is its choice, not an error.
         devnull = os.open(os.devnull, os.O_WRONLY)
         os.dup2(devnull, sys.stdout.fileno())
-        return 0
+        return STRICT_EXIT if getattr(args, "strict_failed", False) else 0
     except UsageError as e:
         print(f"imulog: {e}", file=sys.stderr)
         return 2
