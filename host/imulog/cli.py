@@ -5,7 +5,7 @@ Each subcommand is a thin wrapper around an importable function returning a JSON
 :func:`imulog.cmd_analyze.analyze_report`); the analysis itself lives in the library modules
 (:mod:`imulog.series`, :mod:`imulog.analysis`, :mod:`imulog.noise`, :mod:`imulog.ci`). Errors are
 one line on stderr, ``imulog: <message>``; exit status 0 success, 1 bad input file (or data unfit
-for the request), 2 usage error.
+for the request), 2 usage error, 4 ``analyze --strict`` and a validity check warned.
 """
 
 from __future__ import annotations
@@ -35,6 +35,7 @@ from .export import TermNotIdentified
 from .plot import PlotError, check_plot_path
 from .reader import RecordingError
 from .series import SeriesError
+from .validity import STRICT_EXIT, ValidityError
 
 __all__ = ["InputError", "UsageError", "allan_report", "analyze_report", "info_report",
            "jitter_report", "main"]
@@ -111,6 +112,9 @@ def build_parser() -> argparse.ArgumentParser:
     pz.add_argument("--gauss-markov", action="store_true",
                     help="also consider a first-order Gauss-Markov bias (sigma, correlation "
                          "time) besides the five IEEE 952 terms")
+    pz.add_argument("--strict", action="store_true",
+                    help="exit with status 4 when a validity check warns (the run was not a "
+                         "static, stable, complete record); the report is still written")
     add_export_parser(sub)
     from . import cmd_report  # the report command keeps its options with it
 
@@ -170,7 +174,13 @@ def _run(args: argparse.Namespace) -> None:
     if args.plot:
         plot(doc, args.plot)
         doc["plot"] = args.plot
+    # (set before the output: a reader that closes the pipe early does not hide the failure)
+    args.strict_failed = bool(getattr(args, "strict", False) and doc.get("checks"))
     _emit_json(doc) if args.json else show(doc)
+    if args.strict_failed:
+        kinds = sorted({c["check"] for c in doc["checks"]})
+        raise ValidityError(f"{args.file}: {len(doc['checks'])} validity warning(s) "
+                            f"({', '.join(kinds)}) and --strict; see the warnings above")
 
 
 def _emit_json(doc: dict[str, Any]) -> None:
@@ -182,7 +192,8 @@ def _emit_json(doc: dict[str, Any]) -> None:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """Run the CLI; returns the exit status (0 ok, 1 bad input, 2 usage)."""
+    """Run the CLI; returns the exit status (0 ok, 1 bad input, 2 usage, 4 a validity check
+    warned under ``analyze --strict``)."""
     parser = build_parser()
     try:
         try:
@@ -196,13 +207,17 @@ def main(argv: Sequence[str] | None = None) -> int:
         # The reader of our output went away (e.g. `| head`): that is its choice, not an error.
         devnull = os.open(os.devnull, os.O_WRONLY)
         os.dup2(devnull, sys.stdout.fileno())
-        return 0
+        return STRICT_EXIT if getattr(args, "strict_failed", False) else 0
     except UsageError as e:
         print(f"imulog: {e}", file=sys.stderr)
         return 2
     except TermNotIdentified as e:  # export: a term the format needs is not identified
         print(f"imulog: {e}", file=sys.stderr)
         return EXIT_REFUSED
+    except ValidityError as e:
+        sys.stdout.flush()
+        print(f"imulog: {e}", file=sys.stderr)
+        return STRICT_EXIT
     except (RecordingError, textio.TextDataError, InputError, PlotError, SeriesError,
             GridError) as e:
         print(f"imulog: {e}", file=sys.stderr)
