@@ -82,6 +82,9 @@ def build_parser() -> argparse.ArgumentParser:
     p = Parser(prog="imulog", description="Read and analyse imulog IMU recordings.",
                epilog=_TOP_EXAMPLE, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--version", action="version", version=f"imulog {__version__}")
+    p.add_argument("-q", "--quiet", action="store_true",
+                   help="no progress line (it is shown only on a terminal, for work that takes "
+                        "more than 2 s; IMULOG_PROGRESS=0 also turns it off)")
     sub = p.add_subparsers(dest="command", required=True, metavar="COMMAND")
 
     pi = sub.add_parser("info", help="header, sensors, samples, gaps, damage")
@@ -159,7 +162,7 @@ def _run(args: argparse.Namespace) -> None:
         export_command(args)
         return
     if args.command == "jitter":
-        doc = jitter_report(args.file, args.time_column, args.rate)
+        doc = jitter_report(args.file, args.time_column, args.rate, progress=not args.quiet)
         _emit_json(doc) if args.json else print_jitter(doc)
         return
     common = dict(sensor=args.sensor, per_decade=args.per_decade, taus=args.taus,
@@ -169,7 +172,8 @@ def _run(args: argparse.Namespace) -> None:
         doc = allan_report(args.file, input_type=args.input_type, **common)
         plot, show = plot_allan, print_allan
     else:
-        doc = analyze_report(args.file, psd=args.psd, gauss_markov=args.gauss_markov, **common)
+        doc = analyze_report(args.file, psd=args.psd, gauss_markov=args.gauss_markov,
+                             progress=not args.quiet, **common)
         plot, show = plot_analyze, print_analyze
     if args.plot:
         plot(doc, args.plot)

@@ -19,6 +19,7 @@ from .analysis import GridError, analyze
 from .cliutil import InputError, load_series, series_dict
 from .noise import basis
 from .plot import Curve, Panel, plot_adev
+from .progress import Progress
 from .safe import finite_or_none as _num
 from .simnoise import gm_avar
 from .validity import STATIC_CHECKS, BlockMeans, check_recording
@@ -65,13 +66,21 @@ def analyze_report(path: str | list[str], sensor: str | None = None, per_decade:
                    taus: Sequence[float] | None = None, rate_hz: float | None = None,
                    unit: str | None = None, gaps: str = "aware", time_column: int | None = None,
                    columns: Sequence[int | str] | None = None,
-                   psd: bool = False, gauss_markov: bool = False) -> dict[str, Any]:
-    """What ``imulog analyze`` prints, as a JSON-ready dict (fields in docs/cli.md)."""
+                   psd: bool = False, gauss_markov: bool = False,
+                   progress: bool = False) -> dict[str, Any]:
+    """What ``imulog analyze`` prints, as a JSON-ready dict (fields in docs/cli.md).
+
+    ``progress``: show a progress line on a terminal (:mod:`imulog.progress`) while reading
+    and analysing."""
     out: dict[str, Any] = {"file": path, "sensors": [], "axes": [], "checks": []}
-    series = load_series(path, sensor=sensor, rate_hz=rate_hz, unit=unit, gaps=gaps,
-                         time_column=time_column, columns=columns)
+    with Progress("reading", quiet=not progress) as pr:
+        series = load_series(path, sensor=sensor, rate_hz=rate_hz, unit=unit, gaps=gaps,
+                             time_column=time_column, columns=columns)
+        pr.advance()
     analysed, blocks = [], []
+    bar = Progress("analysing", len(series), quiet=not progress)
     for s in series:
+        bar.set(len(analysed), label=f"analysing {s.sensor.name if s.sensor else s.label}")
         bm = BlockMeans(s) if s.input_type == "rate" else None
         try:
             axes, notes = analyze(s, per_decade, taus, psd=psd, gauss_markov=gauss_markov,
@@ -111,7 +120,9 @@ def analyze_report(path: str | list[str], sensor: str | None = None, per_decade:
                          "n_terms": ad.n_terms.tolist()},
                 "warnings": list(a.warnings),
             })
+    bar.set(len(analysed), label="validity checks")
     checks = check_recording(series, analysed, blocks=blocks)
+    bar.close()
     out["checks"] = [c.as_dict() for c in checks]
     for ax in out["axes"]:
         ax["valid"] = not any(c.concerns(ax["sensor"], ax["name"]) for c in checks)

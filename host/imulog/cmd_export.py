@@ -70,7 +70,7 @@ def add_export_parser(sub: Any) -> argparse.ArgumentParser:
 
 
 def load_document(path: str | list[str], *, rate_hz: float | None = None,
-                  gaps: str = "aware") -> dict[str, Any]:
+                  gaps: str = "aware", progress: bool = False) -> dict[str, Any]:
     """The analyze document of ``path``: parsed when it is a ``.json`` file, else computed
     with :func:`imulog.cmd_analyze.analyze_report` (``gauss_markov=True``)."""
     if isinstance(path, str) and path.lower().endswith(".json"):
@@ -85,14 +85,17 @@ def load_document(path: str | list[str], *, rate_hz: float | None = None,
         if not isinstance(doc, dict) or not isinstance(doc.get("axes"), list):
             raise InputError(f"{path}: not an 'imulog analyze --json' document (no axes)")
         return doc
-    return analyze_report(path, rate_hz=rate_hz, gaps=gaps, gauss_markov=True)
+    return analyze_report(path, rate_hz=rate_hz, gaps=gaps, gauss_markov=True,
+                          progress=progress)
 
 
 def export_text(path: str | list[str], fmt: str, *, inflate: float = 1.0,
                 fallback_k: str | None = None, topic: str = "/imu0",
                 vins_units: str = "discrete", rate_hz: float | None = None,
-                gaps: str = "aware", created_utc: str | None = None) -> str:
-    """What ``imulog export`` writes, as text.
+                gaps: str = "aware", created_utc: str | None = None,
+                progress: bool = False) -> str:
+    """What ``imulog export`` writes, as text (``progress``: a progress line on a terminal
+    while a recording is analysed).
 
     Parameters
     ----------
@@ -116,7 +119,7 @@ def export_text(path: str | list[str], fmt: str, *, inflate: float = 1.0,
     """
     if not (math.isfinite(inflate) and inflate >= 1.0):
         raise UsageError(f"--inflate must be >= 1, not {inflate!r}")
-    doc = load_document(path, rate_hz=rate_hz, gaps=gaps)
+    doc = load_document(path, rate_hz=rate_hz, gaps=gaps, progress=progress)
     stamp = created_utc or datetime.now(UTC).strftime("%Y-%m-%dT%H:%M:%SZ")
     require = () if fmt == "json" else ("gyroscope", "accelerometer")
     try:
@@ -141,7 +144,7 @@ def export_command(args: argparse.Namespace) -> None:
         raise UsageError(f"--topic {args.topic!r}: not a ROS name (letters, digits, _ and /)")
     text = export_text(args.file, args.format, inflate=args.inflate, fallback_k=args.fallback_k,
                        topic=args.topic, vins_units=args.vins_units, rate_hz=args.rate,
-                       gaps=args.gaps)
+                       gaps=args.gaps, progress=not getattr(args, "quiet", False))
     if args.out:
         with open(args.out, "w", encoding="utf-8") as f:
             f.write(text)

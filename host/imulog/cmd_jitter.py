@@ -13,25 +13,29 @@ import numpy as np
 from . import textio
 from .cliutil import UsageError, fmt, is_recording, open_recording
 from .jitter import jitter
+from .progress import Progress
 from .series import measure_rate, timestamp_error_ns
 
 __all__ = ["jitter_report", "print_jitter"]
 
 
 def jitter_report(path: str | list[str], time_column: int | None = None,
-                  rate_hz: float | None = None) -> dict[str, Any]:
+                  rate_hz: float | None = None, progress: bool = False) -> dict[str, Any]:
     """What ``imulog jitter`` prints, as a JSON-ready dict (fields in docs/cli.md).
 
     For a recording every sensor is analysed; for .npy/text input, ``time_column`` (seconds) is
-    required and ``rate_hz`` is the nominal rate (optional).
+    required and ``rate_hz`` is the nominal rate (optional). ``progress``: a progress line on a
+    terminal (:mod:`imulog.progress`).
     """
     out: dict[str, Any] = {"file": path, "sensors": []}
     if is_recording(path):
         # One sensor at a time: its times and seqs, then its fit. The reader lets the file's
         # pages leave the resident set as it copies them, so the fit's temporaries, not the
         # memory map, set the peak memory.
-        with open_recording(path) as rec:
+        with open_recording(path) as rec, \
+                Progress("timing", len(rec.sensors), quiet=not progress) as bar:
             for s in rec.sensors:
+                bar.set(len(out["sensors"]), label=f"timing {s.name}")
                 c = rec.columns(s, ("t_ns", "seq", "flags"))
                 g = rec.gaps(s).copy()
                 flags = c.pop("flags")

@@ -233,7 +233,7 @@ def _figures(path: str | list[str], out_dir: str, info: dict[str, Any], jit: dic
 
 def make_report(path: str | list[str], out_dir: str, *, force: bool = False,
                 per_decade: int = 10, gaps: str = "aware", psd: bool = False,
-                gauss_markov: bool = False) -> dict[str, Any]:
+                gauss_markov: bool = False, progress: bool = False) -> dict[str, Any]:
     """Write ``out_dir/report.html`` and its figures (PNG) for one recording.
 
     Parameters
@@ -247,6 +247,8 @@ def make_report(path: str | list[str], out_dir: str, *, force: bool = False,
     per_decade, gaps, psd, gauss_markov
         As for ``analyze_report`` (``imulog analyze --per-decade K --gaps P --psd
         --gauss-markov``).
+    progress : bool
+        A progress line on a terminal while the recording is read and analysed.
 
     Returns
     -------
@@ -263,8 +265,8 @@ def make_report(path: str | list[str], out_dir: str, *, force: bool = False,
     require_matplotlib("imulog report")
     page = prepare_out_dir(out_dir, force)
     info = info_report(path)
-    jit = jitter_report(path)
-    an = analyze_report(path, per_decade=per_decade, gaps=gaps, psd=psd,
+    jit = jitter_report(path, progress=progress)
+    an = analyze_report(path, progress=progress, per_decade=per_decade, gaps=gaps, psd=psd,
                         gauss_markov=gauss_markov)
     figs = _figures(path, out_dir, info, jit, an)
     now = dt.datetime.now(dt.UTC).strftime("%Y-%m-%dT%H:%M:%SZ")
@@ -306,5 +308,6 @@ def run(args: argparse.Namespace) -> None:
     files: Sequence[str] = args.file
     path: str | list[str] = files[0] if len(files) == 1 else list(files)
     r = make_report(path, args.out, force=args.force, per_decade=args.per_decade,
-                    gaps=args.gaps, psd=args.psd, gauss_markov=args.gauss_markov)
+                    gaps=args.gaps, psd=args.psd, gauss_markov=args.gauss_markov,
+                    progress=not getattr(args, "quiet", False))
     print(f"report: {r['report']} ({len(r['figures'])} figures beside it)")

@@ -65,3 +65,28 @@ def test_unknown_total_shows_elapsed_time() -> None:
     clock.t = 3.0
     p.advance()
     assert tty.getvalue() == "\rreading  (3.0 s)"
+
+
+def test_analyze_on_a_terminal_shows_progress_and_clears_it(monkeypatch: pytest.MonkeyPatch,
+                                                             capsys: pytest.CaptureFixture) -> None:
+    """The analyze report draws on a (fake) terminal stderr once the work is older than the
+    delay, and leaves the line cleared; with progress off, nothing."""
+    import itertools
+    from pathlib import Path
+
+    from imulog import progress as P
+    from imulog.cmd_analyze import analyze_report
+
+    golden = Path(__file__).resolve().parents[2] / "tests" / "data" / "golden-v1.1.imlog"
+    tty = Tty()
+    ticks = itertools.count(0.0, 1.0)  # every clock read is a second later
+    monkeypatch.setattr(P.sys, "stderr", tty)
+    monkeypatch.setattr(P.time, "monotonic", lambda: next(ticks))
+    doc = analyze_report(str(golden), progress=True)
+    text = tty.getvalue()
+    assert "\ranalysing accel" in text and text.endswith("\r")
+    assert doc["axes"]  # the report itself is unchanged by the progress line
+    tty2 = Tty()
+    monkeypatch.setattr(P.sys, "stderr", tty2)
+    analyze_report(str(golden), progress=False)
+    assert tty2.getvalue() == ""
