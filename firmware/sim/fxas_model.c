@@ -209,6 +209,7 @@ static int fxas_read(struct chip *c, uint8_t reg, uint8_t *buf, size_t n, int64_
 	struct fxas *f = to_fxas(c);
 	int16_t latch[3];
 	uint8_t a = reg;
+	bool popped = false;
 
 	fxas_advance(c, now);
 	bool fifo = fxas_fmode(f) != 0;
@@ -236,6 +237,7 @@ static int fxas_read(struct chip *c, uint8_t reg, uint8_t *buf, size_t n, int64_
 			if (fifo && a == 0x06 && sim_fifo_count(&f->fifo)) {
 				/* Z LSB read: this FIFO sample is consumed, the next one shows */
 				sim_fifo_pop(&f->fifo);
+				popped = true;
 				if ((front = sim_fifo_front(&f->fifo)))
 					memcpy(latch, front, sizeof(latch));
 			}
@@ -281,6 +283,10 @@ static int fxas_read(struct chip *c, uint8_t reg, uint8_t *buf, size_t n, int64_
 	}
 	c->ptr = a;
 	fxas_int_sync(f, now);
+	/* samples taken out of the FIFO move the instant the watermark is next reached,
+	 * whether or not a pin changed: listeners re-ask next_int_change */
+	if (popped)
+		chip_int_resched(c, now);
 	return 0;
 }
 

@@ -245,6 +245,7 @@ static int mma_read(struct chip *c, uint8_t reg, uint8_t *buf, size_t n, int64_t
 	struct mma *m = to_mma(c);
 	int16_t latch[3];
 	uint8_t a = reg;
+	bool popped = false;
 
 	mma_advance(c, now);
 	bool fifo = mma_fmode(m) != 0;
@@ -267,6 +268,7 @@ static int mma_read(struct chip *c, uint8_t reg, uint8_t *buf, size_t n, int64_t
 			bool last = fast ? a == 0x05 : a == 0x06;
 			if (fifo && last && sim_fifo_count(&m->fifo)) {
 				sim_fifo_pop(&m->fifo);
+				popped = true;
 				if ((front = sim_fifo_front(&m->fifo)))
 					memcpy(latch, front, sizeof(latch));
 			}
@@ -287,6 +289,10 @@ static int mma_read(struct chip *c, uint8_t reg, uint8_t *buf, size_t n, int64_t
 	}
 	c->ptr = a;
 	mma_int_sync(m, now);
+	/* samples taken out of the FIFO move the instant the watermark is next reached,
+	 * whether or not a pin changed: listeners re-ask next_int_change */
+	if (popped)
+		chip_int_resched(c, now);
 	return 0;
 }
 
