@@ -19,6 +19,9 @@
  * (chip.h next_int_change); reading events first brings the model up to now.  Reading the fd
  * itself with read() yields the timerfd's 8-byte counter, not gpioevent_data: use
  * gpiod_line_event_read_fd*(), as libgpiod users do.
+ *
+ * Every call served here that takes the models' lock (open, close, request, release, value,
+ * wait, read) is one CPU bracket of the simulator (truth.h, sim_truth_cpu_enter).
  */
 #include "gpio_sim.h"
 
@@ -244,8 +247,8 @@ static void gs_unlock(void)
 
 /* Wait until one of the lines has an event (1), the timeout passes (0) or an error (-1).
  * ready[] receives the lines with events. */
-static int gs_wait(struct gs_line **ls, unsigned n, const struct timespec *timeout,
-		   struct gs_line **ready, unsigned *nready)
+static int gs_wait_lines(struct gs_line **ls, unsigned n, const struct timespec *timeout,
+			 struct gs_line **ready, unsigned *nready)
 {
 	struct pollfd pfd[GPIOD_LINE_BULK_MAX_LINES];
 	int64_t deadline = INT64_MAX;
@@ -285,8 +288,17 @@ static int gs_wait(struct gs_line **ls, unsigned n, const struct timespec *timeo
 	}
 }
 
+static int gs_wait(struct gs_line **ls, unsigned n, const struct timespec *timeout,
+		   struct gs_line **ready, unsigned *nready)
+{
+	sim_truth_cpu_enter();
+	int r = gs_wait_lines(ls, n, timeout, ready, nready);
+	sim_truth_cpu_leave();
+	return r;
+}
+
 /* Block until the line has an event, then take up to n. */
-static int gs_read(struct gs_line *l, struct gpiod_line_event *ev, unsigned n)
+static int gs_read_events(struct gs_line *l, struct gpiod_line_event *ev, unsigned n)
 {
 	if (!l->events) {
 		errno = EPERM;
@@ -305,6 +317,14 @@ static int gs_read(struct gs_line *l, struct gpiod_line_event *ev, unsigned n)
 	}
 }
 
+static int gs_read(struct gs_line *l, struct gpiod_line_event *ev, unsigned n)
+{
+	sim_truth_cpu_enter();
+	int r = gs_read_events(l, ev, n);
+	sim_truth_cpu_leave();
+	return r;
+}
+
 /* ---- chips --------------------------------------------------------------------------- */
 
 static void gs_wire(const struct sim_shared *sh, struct gs_line *l)
@@ -318,7 +338,7 @@ static void gs_wire(const struct sim_shared *sh, struct gs_line *l)
 	}
 }
 
-static struct gpiod_chip *gs_open(void)
+static struct gpiod_chip *gs_open_chip(void)
 {
 	const struct sim_shared *sh = gs_shared();
 	struct gs_chip *c = NULL;
@@ -348,6 +368,14 @@ static struct gpiod_chip *gs_open(void)
 	c->used = true;
 	gs_unlock();
 	return (struct gpiod_chip *)(void *)c;
+}
+
+static struct gpiod_chip *gs_open(void)
+{
+	sim_truth_cpu_enter();
+	struct gpiod_chip *c = gs_open_chip();
+	sim_truth_cpu_leave();
+	return c;
 }
 
 /* 1 if descr names the simulated chip as kind: 'p' path, 'n' name, 'l' label, '#' number. */
@@ -424,6 +452,7 @@ API void gpiod_chip_close(struct gpiod_chip *chip)
 			fn(chip);
 		return;
 	}
+	sim_truth_cpu_enter();
 	gs_lock();
 	for (unsigned j = 0; j < c->nlines; j++)
 		gs_release(&c->lines[j]);
@@ -431,6 +460,7 @@ API void gpiod_chip_close(struct gpiod_chip *chip)
 	c->lines = NULL;
 	c->used = false;
 	gs_unlock();
+	sim_truth_cpu_leave();
 }
 
 
@@ -504,7 +534,7 @@ API bool gpiod_line_is_requested(struct gpiod_line *line)
 }
 
 /* libgpiod 1.6 core.c validation, then the request (lock taken here). */
-static int gs_request(struct gs_line *l, const struct gpiod_line_request_config *cfg)
+static int gs_request_line(struct gs_line *l, const struct gpiod_line_request_config *cfg)
 {
 	const int bias = GPIOD_LINE_REQUEST_FLAG_BIAS_DISABLE |
 			 GPIOD_LINE_REQUEST_FLAG_BIAS_PULL_DOWN |
@@ -566,6 +596,14 @@ static int gs_request(struct gs_line *l, const struct gpiod_line_request_config 
 	}
 	gs_unlock();
 	return 0;
+}
+
+static int gs_request(struct gs_line *l, const struct gpiod_line_request_config *cfg)
+{
+	sim_truth_cpu_enter();
+	int r = gs_request_line(l, cfg);
+	sim_truth_cpu_leave();
+	return r;
 }
 
 static void gs_release(struct gs_line *l)
@@ -630,9 +668,11 @@ API void gpiod_line_release(struct gpiod_line *line)
 			fn(line);
 		return;
 	}
+	sim_truth_cpu_enter();
 	gs_lock();
 	gs_release(l);
 	gs_unlock();
+	sim_truth_cpu_leave();
 }
 
 API int gpiod_line_get_value(struct gpiod_line *line)
@@ -644,11 +684,13 @@ API int gpiod_line_get_value(struct gpiod_line *line)
 		errno = EPERM;
 		return -1;
 	}
+	sim_truth_cpu_enter();
 	gs_lock();
 	int64_t now = simclock_now();
 	int v = l->src ? l->src->ops->int_level(l->src, l->pin, now) : 0;
 	gs_sync(l, now);
 	gs_unlock();
+	sim_truth_cpu_leave();
 	return active_low(l) ? !v : v;
 }
 

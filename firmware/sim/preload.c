@@ -191,8 +191,10 @@ bad:
  * even when the setup failed (then the seed as far as it was read). */
 static void sim_init(void)
 {
+	sim_truth_cpu_enter();
 	sim_setup();
 	state.random_key = sim_random_key(scn.seed);
+	sim_truth_cpu_leave();
 }
 
 /* Set the simulator up once (sim_init), on first use; also called by the virtual-time
@@ -229,9 +231,11 @@ static int classify(const char *path)
 
 static void faults_at_exit(void)
 {
+	sim_truth_cpu_enter();
 	pthread_mutex_lock(&state.sim_lock);
 	sim_faults_finish(&state.faults, simclock_now());
 	pthread_mutex_unlock(&state.sim_lock);
+	sim_truth_cpu_leave();
 }
 
 static int fake_open(int flags)
@@ -263,9 +267,14 @@ static int fake_open(int flags)
 /* Returns -2 when the path is not ours (caller passes it on), else the open() result. */
 static int maybe_fake(const char *path, int flags)
 {
+	int fd;
+
 	switch (classify(path)) {
 	case 1:
-		return fake_open(flags);
+		sim_truth_cpu_enter();
+		fd = fake_open(flags);
+		sim_truth_cpu_leave();
+		return fd;
 	case -1:
 		errno = ENOENT;
 		return -1;
@@ -283,6 +292,9 @@ static mode_t open_mode(int flags, va_list ap)
 		return (mode_t)va_arg(ap, int);
 	return 0;
 }
+
+/* Every bus call (ioctl, read, write of a bus fd) is one CPU bracket of the simulator
+ * (truth.h), from bus_begin() to bus_end(). */
 
 /* End of a bus call that returned ok or not (sim_lock held by the caller, released here):
  * the transfer counted in the truth record, the mirror of the next stall, and what the
@@ -466,10 +478,12 @@ API int ioctl(int fd, unsigned long req, ...)
 
 	if (!is_fake(fd))
 		return REAL(ioctl_fn, ioctl)(fd, req, arg);
+	sim_truth_cpu_enter();
 	int64_t now = bus_begin();
 	pthread_mutex_lock(&state.sim_lock);
 	long r = sim_i2c_ioctl(&state.bus, &files[fd], req, arg, now);
 	bus_end(bus_unlock(r >= 0));
+	sim_truth_cpu_leave();
 	if (r < 0) {
 		errno = (int)-r;
 		return -1;
@@ -484,10 +498,12 @@ API ssize_t read(int fd, void *buf, size_t n)
 		return REAL(read_fn, read)(fd, buf, n);
 	if (kind == FD_VTIMER)
 		return vt_timer_read(fd, buf, n);
+	sim_truth_cpu_enter();
 	int64_t now = bus_begin();
 	pthread_mutex_lock(&state.sim_lock);
 	ssize_t r = sim_i2c_read(&state.bus, &files[fd], buf, n, now);
 	bus_end(bus_unlock(r >= 0));
+	sim_truth_cpu_leave();
 	if (r < 0) {
 		errno = (int)-r;
 		return -1;
@@ -499,10 +515,12 @@ API ssize_t write(int fd, const void *buf, size_t n)
 {
 	if (!is_fake(fd))
 		return REAL(write_fn, write)(fd, buf, n);
+	sim_truth_cpu_enter();
 	int64_t now = bus_begin();
 	pthread_mutex_lock(&state.sim_lock);
 	ssize_t r = sim_i2c_write(&state.bus, &files[fd], buf, n, now);
 	bus_end(bus_unlock(r >= 0));
+	sim_truth_cpu_leave();
 	if (r < 0) {
 		errno = (int)-r;
 		return -1;

@@ -6,10 +6,12 @@
 #include <errno.h>
 #include <math.h>
 #include <pthread.h>
+#include <stdatomic.h>
 #include <stdbool.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <time.h>
 #include <unistd.h>
 
 #include "signal.h"
@@ -47,7 +49,18 @@ static struct {
 	struct scenario scn;
 	bool incomplete;
 	bool used; /* anything recorded: only then is a truth file written */
-} T = { .lock = PTHREAD_MUTEX_INITIALIZER };
+	/* The simulator's CPU time: counted without the lock (the bus path takes sim_lock).  The
+	 * time inside the brackets (and the calibrations); the brackets; the estimated cost of a
+	 * bracket's clock reads outside it (the lowest calibration so far, -1 before the first). */
+	_Atomic uint64_t cpu_inside_ns, cpu_brackets;
+	_Atomic int64_t cpu_probe_ns;
+} T = { .lock = PTHREAD_MUTEX_INITIALIZER, .cpu_probe_ns = -1 };
+
+/* This thread's bracket: depth (0 = none open) and the CPU clock at its outermost start. */
+static _Thread_local struct {
+	unsigned depth;
+	int64_t t0_ns;
+} cpu_tl;
 
 static const char *const chip_key[SIM_TRUTH_CHIPS] = { "gyro", "accel" };
 static const char *const chip_model[SIM_TRUTH_CHIPS] = { "FXAS21002C", "MMA8451Q" };
@@ -101,6 +114,104 @@ void sim_truth_run_end(unsigned chip_id, int64_t now)
 		close_run(&T.runs[chip_id][n - 1], now, "run_end");
 	pthread_mutex_unlock(&T.lock);
 }
+
+/* ---- CPU time ---------------------------------------------------------------------------- */
+
+#define CPU_PROBES 15 /* empty brackets timed by one calibration (odd: a true median) */
+#define CPU_RECALIBRATE_FROM 64 /* calibrate again at 64, 128, 256, ... brackets */
+
+static int64_t thread_cpu_ns(void)
+{
+	struct timespec ts;
+
+	if (clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts))
+		return 0; /* Linux always has it; a failed read counts nothing */
+	return (int64_t)ts.tv_sec * 1000000000ll + ts.tv_nsec;
+}
+
+/* The CPU time of the whole process (all its threads), ns. */
+static int64_t process_cpu_ns(void)
+{
+	struct timespec ts;
+
+	if (clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &ts))
+		return 0;
+	return (int64_t)ts.tv_sec * 1000000000ll + ts.tv_nsec;
+}
+
+static int cmp_i64(const void *a, const void *b)
+{
+	int64_t x = *(const int64_t *)a, y = *(const int64_t *)b;
+	return (x > y) - (x < y);
+}
+
+/* The cost of a bracket's clock reads that falls outside it: a clock read is sampled part-way
+ * through its own system call, so the part before the first sample and after the second (the
+ * outside) is about the part between them in an empty bracket (the inside).  One calibration
+ * takes the median of CPU_PROBES empty brackets; the estimate is the lowest calibration so far
+ * (one taken while another process shares the core runs slow, and its error would count once
+ * per bracket).  The calibration's own time is counted. */
+static void cpu_calibrate(void)
+{
+	int64_t d[CPU_PROBES];
+	int64_t start = thread_cpu_ns();
+
+	for (unsigned i = 0; i < CPU_PROBES; i++) {
+		int64_t t0 = thread_cpu_ns();
+		d[i] = thread_cpu_ns() - t0;
+	}
+	qsort(d, CPU_PROBES, sizeof(d[0]), cmp_i64);
+	int64_t m = d[CPU_PROBES / 2] > 0 ? d[CPU_PROBES / 2] : 0;
+	int64_t old = atomic_load(&T.cpu_probe_ns);
+	while ((old < 0 || m < old) && !atomic_compare_exchange_weak(&T.cpu_probe_ns, &old, m))
+		;
+	atomic_fetch_add_explicit(&T.cpu_inside_ns, (uint64_t)(thread_cpu_ns() - start),
+				  memory_order_relaxed);
+}
+
+void sim_truth_cpu_enter(void)
+{
+	if (cpu_tl.depth++)
+		return;
+	if (atomic_load_explicit(&T.cpu_probe_ns, memory_order_relaxed) < 0)
+		cpu_calibrate(); /* (two threads may both do it: both count, the lower is kept) */
+	cpu_tl.t0_ns = thread_cpu_ns();
+}
+
+void sim_truth_cpu_leave(void)
+{
+	if (!cpu_tl.depth || --cpu_tl.depth)
+		return;
+	int64_t d = thread_cpu_ns() - cpu_tl.t0_ns;
+	atomic_fetch_add_explicit(&T.cpu_inside_ns, (uint64_t)(d > 0 ? d : 0), memory_order_relaxed);
+	uint64_t n = atomic_fetch_add_explicit(&T.cpu_brackets, 1, memory_order_relaxed) + 1;
+	if (n >= CPU_RECALIBRATE_FROM && !(n & (n - 1)))
+		cpu_calibrate();
+}
+
+int64_t sim_truth_cpu_probe_ns(void)
+{
+	int64_t p = atomic_load_explicit(&T.cpu_probe_ns, memory_order_relaxed);
+	return p > 0 ? p : 0;
+}
+
+uint64_t sim_truth_cpu_brackets(void)
+{
+	return atomic_load_explicit(&T.cpu_brackets, memory_order_relaxed) + (cpu_tl.depth ? 1 : 0);
+}
+
+uint64_t sim_truth_cpu_ns(void)
+{
+	uint64_t n = atomic_load_explicit(&T.cpu_inside_ns, memory_order_relaxed);
+
+	if (cpu_tl.depth) {
+		int64_t d = thread_cpu_ns() - cpu_tl.t0_ns;
+		n += (uint64_t)(d > 0 ? d : 0);
+	}
+	return n + sim_truth_cpu_brackets() * (uint64_t)sim_truth_cpu_probe_ns();
+}
+
+/* ---- the record ------------------------------------------------------------------------ */
 
 void sim_truth_transfer(unsigned chip_mask, bool ok)
 {
@@ -194,6 +305,8 @@ void sim_truth_clear(void)
 	memset(T.transfers_ok, 0, sizeof(T.transfers_ok));
 	T.bus_transfers = 0;
 	T.have_scn = T.incomplete = T.used = false;
+	atomic_store(&T.cpu_inside_ns, 0);
+	atomic_store(&T.cpu_brackets, 0);
 	pthread_mutex_unlock(&T.lock);
 }
 
@@ -491,7 +604,13 @@ static int write_locked(const char *path, int64_t now)
 		fputs(": ", f);
 		json_str(f, T.notes[i].value ? T.notes[i].value : "");
 	}
-	fprintf(f, "%s}\n}\n", T.nnotes ? "\n  " : "");
+	/* last, so that they cover nearly all of this writer's own work */
+	uint64_t sim_ns = sim_truth_cpu_ns();
+	fprintf(f, "%s},\n  \"sim_cpu_brackets\": %llu,\n  \"sim_cpu_probe_ns\": %lld,\n"
+		   "  \"sim_cpu_ns\": %llu,\n  \"process_cpu_ns\": %lld\n}\n",
+		T.nnotes ? "\n  " : "", (unsigned long long)sim_truth_cpu_brackets(),
+		(long long)sim_truth_cpu_probe_ns(), (unsigned long long)sim_ns,
+		(long long)process_cpu_ns());
 	if (ferror(f))
 		rc = -1;
 	if (fclose(f))
@@ -522,6 +641,8 @@ __attribute__((destructor)) static void sim_truth_at_exit(void)
 
 	if (!path || !*path || !T.used)
 		return;
+	sim_truth_cpu_enter();
 	if (sim_truth_write(path, simclock_now()))
 		fprintf(stderr, "imusim: writing the truth file %s: %s\n", path, strerror(errno));
+	sim_truth_cpu_leave();
 }

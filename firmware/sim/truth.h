@@ -11,8 +11,12 @@
  * IMUSIM_TRUTH is unset or if this process recorded nothing (a shell or helper process that
  * merely inherited LD_PRELOAD does not overwrite the daemon's truth).
  *
+ * The record also counts the CPU time the simulator spends in the program it is preloaded
+ * into (sim_truth_cpu_enter/leave below), written as "sim_cpu_ns".
+ *
  * Global state: the record is the library's one truth registry (inherent: a destructor writes
- * it), guarded by its own mutex; it lives only in truth.c.
+ * it), guarded by its own mutex; it lives only in truth.c.  The CPU count is atomic (no lock on
+ * the bus path), and each thread keeps its bracket depth in a thread-local variable of truth.c.
  *
  * Error rule: the recording functions cannot fail (an allocation failure marks the record
  * incomplete, written as "complete": false); sim_truth_write returns 0 or -1 with errno set.
@@ -48,9 +52,29 @@ void sim_truth_note(const char *key, const char *value);
  * IMUSIM_SCENARIO, IMUSIM_SEED and IMUSIM_BUS exactly as the library does. */
 void sim_truth_set_scenario(const struct scenario *s);
 
-/* Write the record to path (and path.<chip>.instants); open runs are taken to end at now. */
+/* The simulator's CPU time.  The library runs on the program's own threads, so the program's
+ * CPU time (getrusage, wait4) includes the simulator's.  Code that runs simulator work (the
+ * fake i2c-dev's transfers, the simulated gpiochip's calls, the setup, the truth writer) is
+ * bracketed by sim_truth_cpu_enter() ... sim_truth_cpu_leave() on the same thread, in the same
+ * function: the thread's CPU clock (CLOCK_THREAD_CPUTIME_ID) is read at both ends and the
+ * difference counted; a bracket inside another one on the same thread counts with the outer
+ * one.  Each bracket also counts the part of its two clock reads that falls outside it (taken
+ * equal to the median time of empty brackets, measured at the first bracket and again at the
+ * 64th, 128th, 256th, ..., the lowest kept), so that the program's CPU time minus the count is
+ * the program's own. */
+void sim_truth_cpu_enter(void);
+void sim_truth_cpu_leave(void);
+/* The CPU time counted so far (ns), with this thread's open bracket up to now. */
+uint64_t sim_truth_cpu_ns(void);
+/* Brackets counted so far, and the calibrated cost (ns) added for each one's clock reads. */
+uint64_t sim_truth_cpu_brackets(void);
+int64_t sim_truth_cpu_probe_ns(void);
+
+/* Write the record to path (and path.<chip>.instants); open runs are taken to end at now.  Its
+ * last keys are the CPU count and, read just after it, the process's CPU time
+ * (CLOCK_PROCESS_CPUTIME_ID, "process_cpu_ns"). */
 int sim_truth_write(const char *path, int64_t now);
-/* Forget everything (tests). */
+/* Forget everything, the CPU count too (tests). */
 void sim_truth_clear(void);
 
 #endif

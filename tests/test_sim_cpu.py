@@ -1,0 +1,103 @@
+"""The simulator's CPU account in the truth file (docs/simulator.md "Truth file": ``sim_cpu_ns``,
+``sim_cpu_brackets``, ``sim_cpu_probe_ns``, ``process_cpu_ns``), which bench/bench_acq.py
+subtracts from the process's CPU time to get the daemon's own.
+
+The runs are in virtual time, so the daemon does exactly the same work in every run of one
+configuration (same transfers, same records); only the CPU times vary with the machine, and the
+assertions leave them wide margins.
+"""
+
+from __future__ import annotations
+
+import json
+import subprocess
+from pathlib import Path
+
+from imulog.reader import Recording
+from simrun import IMULOGD, IMUSIM
+
+DRAIN_EDGE = 0x02  # DRAIN record flags bit 1 (docs/format.md)
+
+#: Every noise and signal term of the models, on both chips, with a flicker band whose short
+#: end puts several flicker knots (each a Gauss-Markov update of every component) in every
+#: 800 Hz sample: far more simulator work per sample than the default white noise alone.
+HEAVY = """
+[gyro]
+bias_instability = 0.01
+flicker_band_s = 0.01 10000
+rate_random_walk = 0.001
+rate_ramp = 0.0001
+bias_tempco = 0.001
+temperature_sine = 2 60
+vibration = 0.1 0.2 0.3 37
+motion = rocking 1 2 3 5
+[accel]
+bias_instability = 0.0001
+flicker_band_s = 0.01 10000
+rate_random_walk = 0.00001
+rate_ramp = 0.000001
+bias_tempco = 0.00001
+temperature_sine = 2 60
+vibration = 0.01 0.02 0.03 37
+motion = rocking 0.01 0.02 0.03 5
+"""
+
+
+def _truth(tmp: Path, tag: str, scene: str, *args: str) -> dict:
+    """The truth file of 10 virtual seconds of imulogd at 800 Hz in ``scene`` (more daemon
+    arguments in ``args``)."""
+    ini, rec, truth = tmp / f"{tag}.ini", tmp / f"{tag}.imlog", tmp / f"{tag}.truth.json"
+    ini.write_text(scene)
+    p = subprocess.run([str(IMUSIM), "--virtual-time", "--scenario", str(ini), "--truth",
+                        str(truth), "--", str(IMULOGD), *args, "--rate", "800", "--duration",
+                        "10", "--quiet", "--out", str(rec)],
+                       capture_output=True, text=True, timeout=120, check=False)
+    assert p.returncode == 0, p.stderr
+    return json.loads(truth.read_text())
+
+
+def test_sim_cpu_is_a_part_of_the_process(firmware: Path, tmp_path: Path) -> None:
+    """Every transfer is a bracket; the simulator's CPU time is a positive part of the
+    process's, and each bracket's unseen clock-read cost is a plausible system-call time."""
+    t = _truth(tmp_path, "timer", "", "--mode", "timer")
+    transfers = t["chips"]["bus"]["transfers"]
+    assert transfers > 2 * 800 * 10 * 0.99  # timer mode: each chip read at twice the ODR
+    # one bracket per bus call (the transfers, and the ioctls that are none: I2C_SLAVE, ...),
+    # the bus open, the setup and this writer
+    assert transfers < t["sim_cpu_brackets"] < transfers + 100
+    assert 0 < t["sim_cpu_probe_ns"] < 100_000
+    assert 0 < t["sim_cpu_ns"] < t["process_cpu_ns"]
+    # at least the unseen part of every bracket's clock reads is counted
+    assert t["sim_cpu_ns"] >= t["sim_cpu_brackets"] * t["sim_cpu_probe_ns"]
+
+
+def test_gpio_calls_are_counted(firmware: Path, tmp_path: Path) -> None:
+    """With the INT lines wired the edge reads run the models too: in fifo mode on the
+    watermark edges every drain served by an edge took one event read (a bracket of its own)
+    besides the transfers."""
+    gpio = "[gpio]\nchip_name = gpiochip0\ngyro_int1 = 17\naccel_int1 = 22\n"
+    t = _truth(tmp_path, "edges", gpio, "--mode", "fifo", "--gyro-int", "gpiochip0:17",
+               "--accel-int", "gpiochip0:22")
+    with Recording(tmp_path / "edges.imlog") as r:
+        edge_drains = int(sum((r.drains(s)["flags"] & DRAIN_EDGE != 0).sum()
+                              for s in ("gyro", "accel")))
+    assert edge_drains > 2 * 800 * 10 / 5 * 0.9  # the watermark is 5 at 800 Hz
+    assert t["sim_cpu_brackets"] >= t["chips"]["bus"]["transfers"] + edge_drains
+    assert 0 < t["sim_cpu_ns"] < t["process_cpu_ns"]
+
+
+def test_more_noise_costs_the_sim_not_the_daemon(firmware: Path, tmp_path: Path) -> None:
+    """The same acquisition (timer mode: two transfers per sample) in the default scene and in
+    one with every noise term: the simulator's CPU time grows by a large part, the daemon's
+    (process − simulator) by far less than that growth. Each is the lower of two runs."""
+    def cpu(tag: str, scene: str) -> tuple[int, int]:
+        runs = [_truth(tmp_path, f"{tag}{i}", scene, "--mode", "timer") for i in range(2)]
+        assert len({r["sim_cpu_brackets"] for r in runs}) == 1  # the same work, exactly
+        return (min(r["sim_cpu_ns"] for r in runs),
+                min(r["process_cpu_ns"] - r["sim_cpu_ns"] for r in runs))
+
+    sim0, daemon0 = cpu("plain", "")
+    sim1, daemon1 = cpu("heavy", HEAVY)
+    grown = sim1 - sim0
+    assert grown > 0.25 * sim0, (sim0, sim1)
+    assert abs(daemon1 - daemon0) < 0.25 * grown, (daemon0, daemon1, grown)
