@@ -18,29 +18,19 @@ from simrun import IMULOGD, IMUSIM
 
 DRAIN_EDGE = 0x02  # DRAIN record flags bit 1 (docs/format.md)
 
-#: Every noise and signal term of the models, on both chips, with a flicker band whose short
-#: end puts several flicker knots (each a Gauss-Markov update of every component) in every
-#: 800 Hz sample: far more simulator work per sample than the default white noise alone.
-HEAVY = """
-[gyro]
-bias_instability = 0.01
-flicker_band_s = 0.01 10000
-rate_random_walk = 0.001
-rate_ramp = 0.0001
-bias_tempco = 0.001
-temperature_sine = 2 60
-vibration = 0.1 0.2 0.3 37
-motion = rocking 1 2 3 5
-[accel]
-bias_instability = 0.0001
-flicker_band_s = 0.01 10000
-rate_random_walk = 0.00001
-rate_ramp = 0.000001
-bias_tempco = 0.00001
-temperature_sine = 2 60
-vibration = 0.01 0.02 0.03 37
-motion = rocking 0.01 0.02 0.03 5
-"""
+
+def _heavy_section(chip: str, k: float) -> str:
+    """Every noise and signal term of a chip model, amplitudes scaled by ``k`` (in the chip's
+    output unit, dps or g), with a flicker band whose short end puts several flicker knots (each a
+    Gauss-Markov update of every component) in every 800 Hz sample."""
+    return (f"[{chip}]\nbias_instability = {k}\nflicker_band_s = 0.01 10000\n"
+            f"rate_random_walk = {k / 10}\nrate_ramp = {k / 100}\nbias_tempco = {k / 10}\n"
+            f"temperature_sine = 2 60\nvibration = {10 * k} {20 * k} {30 * k} 37\n"
+            f"motion = rocking {100 * k} {200 * k} {300 * k} 5\n")
+
+
+#: Far more simulator work per sample than the default white noise alone.
+HEAVY = _heavy_section("gyro", 0.01) + _heavy_section("accel", 0.0001)
 
 
 def _truth(tmp: Path, tag: str, scene: str, *args: str) -> dict:
