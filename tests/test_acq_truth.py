@@ -161,10 +161,14 @@ STALLS_30MS = "".join(f"[fault]\ntype = stall\nat = {at:g}\nduration = 0.03\n"
                       for at in (2, 4.0137, 6.5, 9.001, 11.3, 13.77, 16.2, 18.5))
 
 
-@pytest.mark.parametrize("m", [mode_param(m, known=f"stalls-{m.id}") for m in (FIFO, FIFO_INT)])
-def test_fifo_loses_nothing_in_30ms_stalls(firmware: Path, tmp_path: Path, m: Mode) -> None:
-    """The 32-sample FIFO holds 40 ms at 800 Hz: a 30 ms host stall costs no sample."""
-    a = acquire(tmp_path, m, 800, 20.0, STALLS_30MS)
+@pytest.mark.parametrize(("m", "rate"), [mode_param(m, r, known=f"stalls-{m.id}-{r}")
+                                         for m in (FIFO, FIFO_INT) for r in RATES])
+def test_fifo_loses_nothing_in_30ms_stalls(firmware: Path, tmp_path: Path, m: Mode,
+                                           rate: int) -> None:
+    """The default watermark leaves room for a 30 ms stall at every rate (32 − ceil(30 ms·ODR)
+    − 3: 23 at 200 Hz, 17 at 400 Hz, 5 at 800 Hz, where the FIFO holds 40 ms): a 30 ms host
+    stall costs no sample."""
+    a = acquire(tmp_path, m, rate, 20.0, STALLS_30MS)
     assert sum(f["type"] == "stall" for f in a.truth["faults"]) == 8
     for s in a.match.values():
         info = s.describe()

@@ -26,9 +26,12 @@
  * and F_CNT are latched there (1 + 9 + 9 + 1 + 9), of 30 + 9·len clocks in all. */
 #define FIFO_LATCH_CLOCKS 29.0
 #define FIFO_BACKOFF_MIN_NS (1 * NS_PER_MS)
-/* A due drain's first burst takes at most this many samples; the others are drained before the
- * rest of it (see drain_due). */
+/* A due drain's first burst takes at most this many samples when the fullest due FIFO is late;
+ * the others are drained before the rest of it (see drain_due). */
 #define FIFO_BURST_CAP 8
+/* A FIFO is late when it holds more than its watermark plus this many samples: a drain on time
+ * finds W, W + 1 (the sample the previous burst left) or, with the dither, W + 2. */
+#define FIFO_LATE_MARGIN 2
 #define FIFO_GOLDEN 0.6180339887498949
 
 struct pend {
@@ -385,13 +388,14 @@ static int read_edges(struct fifo_sensor *fs, int64_t now)
 	return n;
 }
 
-/* Drain the sensors that are due, the fullest FIFO first, in bursts of at most FIFO_BURST_CAP
- * samples until each is down to its usual level: after a stall every FIFO is nearly full, and
- * one 32-sample burst (4.4 ms at 400 kHz) takes bus time in which the other would overflow.
- * Each drain predicts from the time it starts. */
+/* Drain the sensors that are due, the fullest FIFO first.  When it is late (after a stall every
+ * FIFO is nearly full, and one 32-sample burst, 4.4 ms at 400 kHz, takes bus time in which the
+ * other would overflow), in bursts of at most FIFO_BURST_CAP samples until each is down to its
+ * usual level; when none is, each in one burst (a FIFO at its usual level gains a few samples
+ * during another's burst and has room for them).  Each drain predicts from the time it starts. */
 static int drain_due(struct acq_loop *l, struct fifo_sensor *fs, unsigned int n, int64_t now)
 {
-	unsigned int order[ACQ_MAX_SENSORS], k = 0;
+	unsigned int order[ACQ_MAX_SENSORS], k = 0, cap = SENSOR_FIFO_DEPTH;
 	int err = 0;
 
 	for (unsigned int i = 0; i < n; i++) {
@@ -407,8 +411,10 @@ static int drain_due(struct acq_loop *l, struct fifo_sensor *fs, unsigned int n,
 		}
 		order[j] = i;
 	}
+	if (k > 1 && predicted(&fs[order[0]], now) > (int64_t)fs[order[0]].wm + FIFO_LATE_MARGIN)
+		cap = FIFO_BURST_CAP;
 	for (unsigned int j = 0; j < k && !err; j++)
-		err = drain(l, &fs[order[j]], j ? time_mono_ns() : now, false, FIFO_BURST_CAP);
+		err = drain(l, &fs[order[j]], j ? time_mono_ns() : now, false, cap);
 	for (unsigned int j = 0; j < k && !err; j++) { /* the rest, in the same wake-up */
 		struct fifo_sensor *f = &fs[order[j]];
 		int64_t base = f->next_base_ns, next = f->next_drain_ns;

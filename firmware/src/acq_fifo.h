@@ -17,11 +17,16 @@
 
 /* Host stall the default watermark rides through with zero loss. */
 #define ACQ_FIFO_STALL_BUDGET_NS (30 * 1000000LL)
-#define ACQ_FIFO_MAX_WATERMARK 16
+/* The largest default watermark: stamps come FIFO_LAG_DRAINS drains late and the clock fit gets
+ * one observation per drain, so W stays below the FIFO's depth where a stall would allow more
+ * (at 100 Hz and below); 24 gives 200 Hz all the room a 30 ms stall leaves. */
+#define ACQ_FIFO_MAX_WATERMARK 24
 
-/* The default watermark at odr_hz: the largest W <= 16 that leaves room in the 32-sample FIFO
+/* The default watermark at odr_hz: the largest W <= 24 that leaves room in the 32-sample FIFO
  * for a 30 ms stall plus three samples of margin (the sample a drain leaves, the dither, the
- * drain latency): 5 at 800 Hz (1/5 transfer per sample), 16 at 400 Hz and below. */
+ * drain latency): 32 - ceil(30 ms · ODR) - 3, i.e. 5 at 800 Hz (1/5 transfer per sample), 17 at
+ * 400 Hz, 23 at 200 Hz (with the one TEMP read a second, <= 1/16 transfer per sample at both),
+ * 24 at 100 Hz and below. */
 unsigned int acq_fifo_default_watermark(double odr_hz);
 
 /* The stated bound of the reconstructed timestamps' error, ns (format.md, ts_error_bound_ns). */

@@ -482,10 +482,18 @@ static void test_default_watermark(void **state)
 	const double rates[] = { 1.5625, 12.5, 50, 100, 200, 400, 800 };
 
 	(void)state;
-	assert_int_equal(acq_fifo_default_watermark(800), 5);
-	assert_int_equal(acq_fifo_default_watermark(400), 16);
-	assert_int_equal(acq_fifo_default_watermark(200), 16);
-	assert_int_equal(acq_fifo_default_watermark(12.5), 16);
+	assert_int_equal(acq_fifo_default_watermark(800), 5);  /* 32 - 24 - 3 */
+	assert_int_equal(acq_fifo_default_watermark(400), 17); /* 32 - 12 - 3 */
+	assert_int_equal(acq_fifo_default_watermark(200), 23); /* 32 - 6 - 3 */
+	assert_int_equal(acq_fifo_default_watermark(100), 24); /* 26, capped */
+	assert_int_equal(acq_fifo_default_watermark(12.5), 24);
+	/* The transaction budget at 200 and 400 Hz: a drain per chip every W samples plus the gyro's
+	 * TEMP read once a second, over the samples of both chips: <= 1/16. */
+	for (int odr = 200; odr <= 400; odr *= 2) {
+		unsigned int w = acq_fifo_default_watermark(odr);
+
+		assert_true(1.0 / w + 1.0 / (2.0 * odr) <= 1.0 / 16);
+	}
 	/* The reason for the rule: a 30 ms stall plus one sample fits in what the FIFO has left. */
 	for (size_t i = 0; i < sizeof(rates) / sizeof(rates[0]); i++) {
 		unsigned int w = acq_fifo_default_watermark(rates[i]);
