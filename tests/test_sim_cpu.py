@@ -1,6 +1,6 @@
 """The simulator's CPU account in the truth file (docs/simulator.md "Truth file": ``sim_cpu_ns``,
-``sim_cpu_brackets``, ``sim_cpu_probe_ns``, ``process_cpu_ns``), which bench/bench_acq.py
-subtracts from the process's CPU time to get the daemon's own.
+``sim_cpu_brackets``, ``sim_cpu_probe_ns`` with ``IMUSIM_CPU=1``; ``process_cpu_ns``), which
+bench/bench_acq.py subtracts from the process's CPU time to get the daemon's own.
 
 The runs are in virtual time, so the daemon does exactly the same work in every run of one
 configuration (same transfers, same records); only the CPU times vary with the machine, and the
@@ -10,6 +10,7 @@ assertions leave them wide margins.
 from __future__ import annotations
 
 import json
+import os
 import subprocess
 from pathlib import Path
 
@@ -33,15 +34,16 @@ def _heavy_section(chip: str, k: float) -> str:
 HEAVY = _heavy_section("gyro", 0.01) + _heavy_section("accel", 0.0001)
 
 
-def _truth(tmp: Path, tag: str, scene: str, *args: str) -> dict:
+def _truth(tmp: Path, tag: str, scene: str, *args: str, cpu: str = "1") -> dict:
     """The truth file of 10 virtual seconds of imulogd at 800 Hz in ``scene`` (more daemon
-    arguments in ``args``)."""
+    arguments in ``args``), with ``IMUSIM_CPU`` set to ``cpu``."""
     ini, rec, truth = tmp / f"{tag}.ini", tmp / f"{tag}.imlog", tmp / f"{tag}.truth.json"
     ini.write_text(scene)
     p = subprocess.run([str(IMUSIM), "--virtual-time", "--scenario", str(ini), "--truth",
                         str(truth), "--", str(IMULOGD), *args, "--rate", "800", "--duration",
                         "10", "--quiet", "--out", str(rec)],
-                       capture_output=True, text=True, timeout=120, check=False)
+                       capture_output=True, text=True, timeout=120, check=False,
+                       env={**os.environ, "IMUSIM_CPU": cpu})
     assert p.returncode == 0, p.stderr
     return json.loads(truth.read_text())
 
@@ -59,6 +61,23 @@ def test_sim_cpu_is_a_part_of_the_process(firmware: Path, tmp_path: Path) -> Non
     assert 0 < t["sim_cpu_ns"] < t["process_cpu_ns"]
     # at least the unseen part of every bracket's clock reads is counted
     assert t["sim_cpu_ns"] >= t["sim_cpu_brackets"] * t["sim_cpu_probe_ns"]
+
+
+def test_not_counted_unless_asked(firmware: Path, tmp_path: Path) -> None:
+    """Without IMUSIM_CPU=1 no bracket is timed (they cost two system calls each): the keys are
+    null, the process's CPU time is still stated; a bad value says so and counts nothing."""
+    t = _truth(tmp_path, "off", "", "--mode", "timer", cpu="0")
+    assert t["sim_cpu_ns"] is None and t["sim_cpu_brackets"] is None
+    assert t["sim_cpu_probe_ns"] is None and t["process_cpu_ns"] > 0
+    ini, rec, truth = tmp_path / "bad.ini", tmp_path / "bad.imlog", tmp_path / "bad.json"
+    ini.write_text("")
+    p = subprocess.run([str(IMUSIM), "--virtual-time", "--scenario", str(ini), "--truth",
+                        str(truth), "--", str(IMULOGD), "--duration", "0.1", "--quiet", "--out",
+                        str(rec)], capture_output=True, text=True, timeout=60, check=False,
+                       env={**os.environ, "IMUSIM_CPU": "yes"})
+    assert p.returncode == 0, p.stderr
+    assert "imusim: IMUSIM_CPU: must be 0 or 1, not yes (CPU not counted)" in p.stderr
+    assert json.loads(truth.read_text())["sim_cpu_ns"] is None
 
 
 def test_gpio_calls_are_counted(firmware: Path, tmp_path: Path) -> None:

@@ -54,7 +54,8 @@ static struct {
 	 * bracket's clock reads outside it (the lowest calibration so far, -1 before the first). */
 	_Atomic uint64_t cpu_inside_ns, cpu_brackets;
 	_Atomic int64_t cpu_probe_ns;
-} T = { .lock = PTHREAD_MUTEX_INITIALIZER, .cpu_probe_ns = -1 };
+	_Atomic int cpu_on; /* IMUSIM_CPU: -1 not read yet, 0 off, 1 on */
+} T = { .lock = PTHREAD_MUTEX_INITIALIZER, .cpu_probe_ns = -1, .cpu_on = -1 };
 
 /* This thread's bracket: depth (0 = none open) and the CPU clock at its outermost start. */
 static _Thread_local struct {
@@ -169,8 +170,27 @@ static void cpu_calibrate(void)
 				  memory_order_relaxed);
 }
 
+/* IMUSIM_CPU=1 turns the count on (read once; another value is reported once and leaves it
+ * off). */
+static bool cpu_on(void)
+{
+	int on = atomic_load_explicit(&T.cpu_on, memory_order_relaxed);
+
+	if (on < 0) {
+		const char *e = getenv("IMUSIM_CPU");
+
+		on = e && !strcmp(e, "1");
+		if (e && *e && strcmp(e, "0") && strcmp(e, "1"))
+			fprintf(stderr, "imusim: IMUSIM_CPU: must be 0 or 1, not %s (CPU not counted)\n", e);
+		atomic_store(&T.cpu_on, on);
+	}
+	return on;
+}
+
 void sim_truth_cpu_enter(void)
 {
+	if (!cpu_on())
+		return;
 	if (cpu_tl.depth++)
 		return;
 	if (atomic_load_explicit(&T.cpu_probe_ns, memory_order_relaxed) < 0)
@@ -180,7 +200,7 @@ void sim_truth_cpu_enter(void)
 
 void sim_truth_cpu_leave(void)
 {
-	if (!cpu_tl.depth || --cpu_tl.depth)
+	if (!cpu_on() || !cpu_tl.depth || --cpu_tl.depth)
 		return;
 	int64_t d = thread_cpu_ns() - cpu_tl.t0_ns;
 	atomic_fetch_add_explicit(&T.cpu_inside_ns, (uint64_t)(d > 0 ? d : 0), memory_order_relaxed);
@@ -604,13 +624,19 @@ static int write_locked(const char *path, int64_t now)
 		fputs(": ", f);
 		json_str(f, T.notes[i].value ? T.notes[i].value : "");
 	}
-	/* last, so that they cover nearly all of this writer's own work */
-	uint64_t sim_ns = sim_truth_cpu_ns();
-	fprintf(f, "%s},\n  \"sim_cpu_brackets\": %llu,\n  \"sim_cpu_probe_ns\": %lld,\n"
-		   "  \"sim_cpu_ns\": %llu,\n  \"process_cpu_ns\": %lld\n}\n",
-		T.nnotes ? "\n  " : "", (unsigned long long)sim_truth_cpu_brackets(),
-		(long long)sim_truth_cpu_probe_ns(), (unsigned long long)sim_ns,
-		(long long)process_cpu_ns());
+	/* last, so that they cover nearly all of this writer's own work; null: not counted */
+	fprintf(f, "%s},\n", T.nnotes ? "\n  " : "");
+	if (cpu_on()) {
+		uint64_t sim_ns = sim_truth_cpu_ns();
+		fprintf(f, "  \"sim_cpu_brackets\": %llu,\n  \"sim_cpu_probe_ns\": %lld,\n"
+			   "  \"sim_cpu_ns\": %llu,\n",
+			(unsigned long long)sim_truth_cpu_brackets(), (long long)sim_truth_cpu_probe_ns(),
+			(unsigned long long)sim_ns);
+	} else {
+		fputs("  \"sim_cpu_brackets\": null,\n  \"sim_cpu_probe_ns\": null,\n"
+		      "  \"sim_cpu_ns\": null,\n", f);
+	}
+	fprintf(f, "  \"process_cpu_ns\": %lld\n}\n", (long long)process_cpu_ns());
 	if (ferror(f))
 		rc = -1;
 	if (fclose(f))

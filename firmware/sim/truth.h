@@ -62,6 +62,8 @@ void sim_truth_set_scenario(const struct scenario *s);
  * equal to the median time of empty brackets, measured at the first bracket and again at the
  * 64th, 128th, 256th, ..., the lowest kept), so that the program's CPU time minus the count is
  * the program's own. */
+/* Only with IMUSIM_CPU=1 (the brackets cost two system calls each); otherwise the file's
+ * sim_cpu_* keys are null and both calls return at once. */
 void sim_truth_cpu_enter(void);
 void sim_truth_cpu_leave(void);
 /* The CPU time counted so far (ns), with this thread's open bracket up to now. */
