@@ -6,21 +6,31 @@ watermark edge with the INT lines wired; ``drdy``), at each rate, with and witho
 stalls (``--stalls`` of ``--stall-ms`` spread over the run; docs/simulator.md "Faults", type
 ``stall``):
 
-- **real time** (``imusim`` without ``--virtual-time``), ``--repeat`` runs, at most ``--jobs``
-  at once, the repetitions' configurations interleaved so machine noise hits every one alike:
-  CPU time per sample = the daemon process's ``ru_utime + ru_stime`` (from ``wait4`` of the
-  ``imusim`` wrapper, which waits for it) / recorded samples, and samples lost (Σ GAP counts);
-  CPU time is only meaningful in real time, where the daemon sleeps between reads as it would
-  on the bench;
+- **real time** (``IMUSIM_CPU=1 imusim --truth`` without ``--virtual-time``), ``--repeat`` runs, at most
+  ``--jobs`` at once, the repetitions' configurations interleaved so machine noise hits every
+  one alike: CPU time per recorded sample, and samples lost (Σ GAP counts); CPU time is only
+  meaningful in real time, where the daemon sleeps between reads as it would on the bench.
+  With ``--baseline S`` (default 2 s) each repetition also runs S seconds, and CPU per sample
+  is the marginal cost (CPU(full) − CPU(short)) / (samples(full) − samples(short)): start-up
+  (loading, bring-up, file creation) and exit do not count, as on a daemon that runs for hours;
 - **virtual time** (``imusim --virtual-time --truth``; deterministic, so one run): the timestamp
   error against the true sample instants (``tests/truthmatch.py``: RMS and 99.9th percentile of
   ``|t_mono_ns − t_true|``), samples lost, the accounting identity, and I²C transactions per
-  sample — the truth file's per-chip ``transfers`` where the simulator writes them, else counted
-  from the ``IMUSIM_TRACE`` transaction log of the same run.
+  sample.
 
-The simulated chips run inside the daemon's process (LD_PRELOAD), so the CPU time includes the
-register models: compare modes with each other, not with hardware. Writes a Markdown section to
-``--out``; ``make bench`` puts it in docs/bench.md.
+CPU: the simulated chips run inside the daemon's process (LD_PRELOAD), so the process's CPU time
+includes the register models, the noise generation and the GPIO edges, whose cost per sample is
+the same in every mode. The truth file states both (docs/simulator.md "Truth file"):
+``process_cpu_ns`` (the daemon's process, all threads, at its exit) and ``sim_cpu_ns`` (the CPU
+time the simulator's handlers spent in it, measured with the thread CPU clock around each one).
+The daemon's own CPU is their difference; the targets are judged on it.
+
+I²C transactions per sample, steady state: the transfers of the ``IMUSIM_TRACE`` log (one
+transfer = its messages' lines, which share the transfer's start time in virtual time) from
+the daemon's START event on (bring-up, probe, reset and configuration come before it; the
+1/s TEMP reads and the final drain at the stop are counted), over the recorded samples of both
+chips; the total of the truth file's per-chip ``transfers`` (bring-up included) is shown too.
+Writes a Markdown section to ``--out``; ``make bench`` puts it in docs/bench.md.
 """
 
 from __future__ import annotations
@@ -69,10 +79,12 @@ class Config:
 class Result:
     """Measurements of one configuration."""
 
-    cpu_us_per_sample: list[float] = field(default_factory=list)
+    daemon_us_per_sample: list[float] = field(default_factory=list)
+    process_us_per_sample: list[float] = field(default_factory=list)
+    sim_us_per_sample: list[float] = field(default_factory=list)
     lost_real: list[int] = field(default_factory=list)
     transfers_per_sample: float = float("nan")
-    transfers_source: str = ""
+    transfers_total_per_sample: float = float("nan")
     lost_virtual: int = 0
     identity_ok: bool = False
     rms_us: float = float("nan")
@@ -81,9 +93,15 @@ class Result:
     failures: list[str] = field(default_factory=list)
 
     @property
-    def cpu_median(self) -> float:
-        """Median CPU µs per sample of the runs that succeeded (NaN if none did)."""
-        return statistics.median(self.cpu_us_per_sample) if self.cpu_us_per_sample else math.nan
+    def daemon_median(self) -> float:
+        """Median of the daemon's own CPU µs per sample over the runs that succeeded (NaN if
+        none did)."""
+        return median(self.daemon_us_per_sample)
+
+
+def median(x: Sequence[float]) -> float:
+    """The median of ``x``, NaN if it is empty."""
+    return statistics.median(x) if x else math.nan
 
 
 def scenario(stalls: int, stall_ms: float, duration_s: float) -> str:
@@ -105,16 +123,13 @@ def command(c: Config, work: Path, tag: str, duration_s: float, virtual: bool) -
 
 
 def run_batch(cmds: Sequence[tuple[str, list[str], dict[str, str], float]], jobs: int,
-              work: Path) -> tuple[dict[str, float], dict[str, str]]:
+              work: Path) -> dict[str, str]:
     """Run the commands ``(tag, argv, extra environment, timeout s)``, at most ``jobs`` at once,
     each one's stderr to ``work/TAG.err``.
 
-    Returns the CPU seconds (user + system) of each run that succeeded, and for each that did
-    not a one-line reason. Each process is reaped with ``wait4``, whose resource usage covers
-    the process and the children it waited for (imusim waits for imulogd); one past its timeout
-    gets SIGTERM, which imusim forwards to the daemon.
+    Returns, for each run that did not succeed, a one-line reason. A run past its timeout gets
+    SIGTERM, which imusim forwards to the daemon.
     """
-    cpu: dict[str, float] = {}
     failed: dict[str, str] = {}
     pending = list(cmds)
     running: dict[int, tuple[str, subprocess.Popen, float]] = {}
@@ -125,7 +140,7 @@ def run_batch(cmds: Sequence[tuple[str, list[str], dict[str, str], float]], jobs
                 p = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=err_file,
                                      env={**os.environ, **env})
             running[p.pid] = (tag, p, time.monotonic() + timeout)
-        pid, status, ru = os.wait4(-1, os.WNOHANG)
+        pid, status, _ = os.wait4(-1, os.WNOHANG)
         if pid == 0:
             now = time.monotonic()
             for tag, p, deadline in running.values():
@@ -143,64 +158,84 @@ def run_batch(cmds: Sequence[tuple[str, list[str], dict[str, str], float]], jobs
             continue
         if p.returncode != 0:
             failed[tag] = f"exit {p.returncode}: {err.splitlines()[-1] if err else ''}"
-            continue
-        cpu[tag] = ru.ru_utime + ru.ru_stime
-    return cpu, failed
+    return failed
 
 
-def count_transfers(truth: dict, trace: Path) -> tuple[dict[str, int], str]:
-    """Transfers per chip: the truth file's ``transfers`` if it has them, else the trace's.
+def trace_ns(stamp: str) -> int:
+    """A trace line's time, ``SECONDS.NANOSECONDS`` (docs/simulator.md), in ns."""
+    sec, _, frac = stamp.partition(".")
+    return int(sec) * 1_000_000_000 + int(frac.ljust(9, "0")[:9])
+
+
+def steady_transfers(trace: Path, t_start_ns: int) -> int:
+    """Transfers to either chip in the trace at or after ``t_start_ns`` (the START event).
 
     The trace has one line per message; in virtual time every transfer takes bus time, so the
     messages of one transfer are the consecutive lines with its start time and address.
     """
-    chips = truth.get("chips", {})
-    if all("transfers" in chips.get(n, {}) for n in ADDRS):
-        return {n: int(chips[n]["transfers"]) for n in ADDRS}, "truth"
-    by_addr = {a: 0 for a in ADDRS.values()}
+    addrs = set(ADDRS.values())
+    n = 0
     prev: tuple[str, int] | None = None
     with trace.open() as f:
         for line in f:
             w = line.split(maxsplit=2)
             key = (w[0], int(w[1], 16))
-            if key != prev and key[1] in by_addr:
-                by_addr[key[1]] += 1
+            if key != prev and key[1] in addrs and trace_ns(w[0]) >= t_start_ns:
+                n += 1
             prev = key
-    return {n: by_addr[a] for n, a in ADDRS.items()}, "trace"
+    return n
 
 
-def recorded_and_lost(path: Path) -> tuple[int, int]:
-    """SAMPLE records and Σ GAP counts over both sensors of a recording."""
+def recorded_lost_start(path: Path) -> tuple[int, int, int]:
+    """SAMPLE records and Σ GAP counts over both sensors of a recording, and the time (ns) of
+    its START event."""
     from imulog.reader import Recording
 
     with Recording(path) as r:
         ends = r.ends()
+        start = next(e.t_mono_ns for e in r.events() if e.name == "START")
         return (sum(e["recorded"] for e in ends.values()),
-                sum(e["lost"] for e in ends.values()))
+                sum(e["lost"] for e in ends.values()), start)
+
+
+def cpu_run(work: Path, tag: str) -> tuple[int, int, int, int]:
+    """Recorded samples, samples lost, the process's and the simulator's CPU ns of a run."""
+    n, lost, _ = recorded_lost_start(work / f"{tag}.imlog")
+    truth = json.loads((work / f"{tag}.truth.json").read_text())
+    return n, lost, int(truth["process_cpu_ns"]), int(truth["sim_cpu_ns"])
 
 
 def measure(configs: list[Config], a: argparse.Namespace, work: Path) -> dict[str, Result]:
-    """Real-time repetitions, then one virtual-time run per configuration."""
+    """Real-time repetitions (each a full-length run and, with ``--baseline``, a short one),
+    then one virtual-time run per configuration."""
     res = {c.key: Result() for c in configs}
     for c in configs:
         (work / f"{c.key}.ini").write_text(scenario(c.stalls, a.stall_ms, a.duration))
-    real = [(f"{c.key}.r{k}", command(c, work, f"{c.key}.r{k}", a.duration, False), {},
-             a.duration + 60.0) for k in range(a.repeat) for c in configs]
-    cpu, failed = run_batch(real, a.jobs, work)
+    lengths = {"r": a.duration, **({"b": a.baseline} if a.baseline else {})}
+    real = [(f"{c.key}.{x}{k}", command(c, work, f"{c.key}.{x}{k}", d, False),
+             {"IMUSIM_CPU": "1"}, d + 60.0)
+            for k in range(a.repeat) for x, d in lengths.items() for c in configs]
+    failed = run_batch(real, a.jobs, work)
     for c in configs:
         r = res[c.key]
         for k in range(a.repeat):
-            tag = f"{c.key}.r{k}"
-            if tag in failed:
-                r.failures.append(f"real-time run {k + 1}: {failed[tag]}")
+            tags = [f"{c.key}.{x}{k}" for x in lengths]
+            bad = [t for t in tags if t in failed]
+            if bad:
+                r.failures += [f"real-time run {t.rsplit('.', 1)[1]}: {failed[t]}" for t in bad]
                 continue
-            n, lost = recorded_and_lost(work / f"{tag}.imlog")
-            r.cpu_us_per_sample.append(cpu[tag] / max(n, 1) * 1e6)
+            n, lost, proc_ns, sim_ns = cpu_run(work, tags[0])
+            if len(tags) > 1:  # the marginal cost: fixed start-up and exit costs cancel
+                n0, _, proc0, sim0 = cpu_run(work, tags[1])
+                n, proc_ns, sim_ns = n - n0, proc_ns - proc0, sim_ns - sim0
+            r.process_us_per_sample.append(proc_ns / max(n, 1) / 1e3)
+            r.sim_us_per_sample.append(sim_ns / max(n, 1) / 1e3)
+            r.daemon_us_per_sample.append((proc_ns - sim_ns) / max(n, 1) / 1e3)
             r.lost_real.append(lost)
     virt = [(f"{c.key}.v", command(c, work, f"{c.key}.v", a.duration, True),
              {"IMUSIM_TRACE": str(work / f"{c.key}.v.trace")}, 60.0 + a.duration / 10)
             for c in configs]
-    _, failed = run_batch(virt, a.jobs, work)
+    failed = run_batch(virt, a.jobs, work)
     for c in configs:
         tag, r = f"{c.key}.v", res[c.key]
         if tag in failed:
@@ -209,9 +244,11 @@ def measure(configs: list[Config], a: argparse.Namespace, work: Path) -> dict[st
         truth = json.loads((work / f"{tag}.truth.json").read_text())
         m = tm.match_recording(work / f"{tag}.imlog", work / f"{tag}.truth.json",
                                bound_ns=c.mode.fallback_bound_ns(c.rate))
-        transfers, r.transfers_source = count_transfers(truth, work / f"{tag}.trace")
-        recorded = sum(s.recorded for s in m.values())
-        r.transfers_per_sample = sum(transfers.values()) / max(recorded, 1)
+        recorded, _, start = recorded_lost_start(work / f"{tag}.imlog")
+        total = sum(int(truth["chips"][n]["transfers"]) for n in ADDRS)
+        r.transfers_total_per_sample = total / max(recorded, 1)
+        r.transfers_per_sample = (steady_transfers(work / f"{tag}.trace", start)
+                                  / max(recorded, 1))
         r.lost_virtual = sum(s.lost for s in m.values())
         r.identity_ok = all(s.identity_ok for s in m.values())
         r.rms_us = max(s.stats.rms_us for s in m.values())
@@ -235,39 +272,52 @@ def report(configs: list[Config], res: dict[str, Result], missing: list[str],
         "",
         (f"Both simulated chips (default scene, INT1 lines wired: gyro line 17, accel line 22), "
          f"{a.duration:g} s per run, with no stall and with {a.stalls} host stalls of "
-         f"{a.stall_ms:g} ms spread over the run. CPU µs per sample: `ru_utime + ru_stime` of "
-         f"the daemon's process (the simulated chips run inside it) / recorded samples, real "
-         f"time, {a.repeat} runs, at most {a.jobs} at once, configurations interleaved: median "
-         f"(runs). Lost (real time): Σ GAP counts of each run; it depends on scheduling "
+         f"{a.stall_ms:g} ms spread over the run. CPU µs per recorded sample, real time, "
+         f"{a.repeat} runs, at most {a.jobs} at once, configurations interleaved: median "
+         "(runs); "
+         + (f"marginal: (CPU of the {a.duration:g} s run − CPU of a {a.baseline:g} s run) / "
+            "(samples − samples), so start-up and exit do not count. " if a.baseline else
+            "the whole run's CPU / its samples (start-up and exit included). ")
+         + "*Daemon* = the daemon's own CPU: the process's CPU time at exit "
+         "(`process_cpu_ns` of the truth file) minus what the simulator's handlers spent in "
+         "it (`sim_cpu_ns`: chip models, noise, GPIO edges, measured with the thread CPU clock "
+         "around each handler; docs/simulator.md \"Truth file\"); *process* and *sim* are "
+         "those two. Lost (real time): Σ GAP counts of each run; it depends on scheduling "
          f"({os.cpu_count()} CPUs shared by up to {a.jobs} daemons and whatever else the "
          "machine runs), the virtual-time column does not. Virtual time (deterministic, one "
-         "run): I²C transactions per recorded sample (both chips), samples lost, the "
-         "accounting identity against the simulator's truth and the timestamp error "
-         "`t_mono_ns − true instant`, worse of the two chips. Machine: "
-         f"{platform.machine()}, {os.cpu_count()} CPUs, Python {platform.python_version()}."),
+         "run): I²C transactions per recorded sample (both chips) in the steady state (from "
+         "the START event on: every drain or read, the 1/s TEMP reads and the final drain, "
+         "counted in the `IMUSIM_TRACE` log, one transfer = its messages' lines, which share "
+         "the transfer's start time) and in all (the truth file's per-chip `transfers`, "
+         "bring-up included), samples lost, the accounting identity against the simulator's "
+         "truth and the timestamp error `t_mono_ns − true instant`, worse of the two chips. "
+         f"Machine: {platform.machine()}, {os.cpu_count()} CPUs, "
+         f"Python {platform.python_version()}."),
         "",
-        ("| mode | rate Hz | stalls | CPU µs/sample | I²C transfers/sample | lost (real) | "
-         "lost (virtual) | identity | error RMS µs | error p99.9 µs | bound µs | failed runs |"),
-        "|---|---|---|---|---|---|---|---|---|---|---|---|",
+        ("| mode | rate Hz | stalls | daemon CPU µs/sample | process | sim | "
+         "I²C transfers/sample steady | all | lost (real) | lost (virtual) | identity | "
+         "error RMS µs | error p99.9 µs | bound µs | failed runs |"),
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for c in configs:
         r = res[c.key]
-        runs = ", ".join(f"{x:.2f}" for x in r.cpu_us_per_sample)
+        runs = ", ".join(f"{x:.2f}" for x in r.daemon_us_per_sample)
         ident = "—" if math.isnan(r.bound_us) else "ok" if r.identity_ok else "**broken**"
         lines.append(
-            f"| {c.mode.id} | {c.rate} | {c.stalls} | {r.cpu_median:.2f} ({runs}) | "
-            f"{r.transfers_per_sample:.3f} | {', '.join(map(str, r.lost_real))} | "
+            f"| {c.mode.id} | {c.rate} | {c.stalls} | {r.daemon_median:.2f} ({runs}) | "
+            f"{median(r.process_us_per_sample):.2f} | {median(r.sim_us_per_sample):.2f} | "
+            f"{r.transfers_per_sample:.4f} | {r.transfers_total_per_sample:.4f} | "
+            f"{', '.join(map(str, r.lost_real))} | "
             f"{r.lost_virtual} | {ident} | {r.rms_us:.1f} | {r.p999_us:.1f} | "
             f"{r.bound_us:.1f} | {'; '.join(r.failures)} |")
-    sources = {res[c.key].transfers_source for c in configs} - {""}
-    lines += ["", ("I²C transactions counted from " + " and ".join(
-        {"truth": "the truth file's per-chip `transfers`",
-         "trace": "the `IMUSIM_TRACE` log (one transfer = its messages' lines, which share "
-                  "the transfer's start time in virtual time)"}[s] for s in sorted(sources)) + ".")]
     if missing:
         lines += ["", "Not built into this imulogd (refused as such), so not measured: "
                   + ", ".join(f"`{x}`" for x in missing) + "."]
-    lines += ["", "Targets:", ""]
+    lines += ["", ("Targets (fifo mode): ≤ 1/16 steady-state I²C transactions per sample, "
+                   "daemon CPU ≤ 1/10 of timer mode's at the same rate and stalls, 0 lost. At "
+                   "800 Hz the transaction target cannot hold together with the 30 ms "
+                   "ride-through (the default watermark is 5 there: 32 − 24 − 3 samples of "
+                   "room; docs/imulogd.md \"Acquisition modes\")."), ""]
     fifo = [c for c in configs if c.mode.mode == "fifo"]
     if not fifo:
         lines.append("- fifo mode: not built, the targets below cannot be checked yet.")
@@ -276,12 +326,12 @@ def report(configs: list[Config], res: dict[str, Result], missing: list[str],
         timer = res.get(f"timer-{c.rate}-{c.stalls}")
         lost_ok = not r.failures and max(r.lost_real, default=0) == 0 and r.lost_virtual == 0
         lines.append(f"- {c.key}: ≤ 1/16 I²C transactions per sample: "
-                     f"{r.transfers_per_sample:.3f} "
+                     f"{r.transfers_per_sample:.4f} "
                      f"{verdict(r.transfers_per_sample <= FIFO_MAX_TRANSFERS_PER_SAMPLE)};"
                      f" 0 lost: {verdict(lost_ok)}")
         if timer is not None:
-            ratio = r.cpu_median / timer.cpu_median
-            lines[-1] += (f"; CPU ≤ 1/10 of timer mode's: {ratio:.3f} "
+            ratio = r.daemon_median / timer.daemon_median
+            lines[-1] += (f"; daemon CPU ≤ 1/10 of timer mode's: {ratio:.3f} "
                           f"{verdict(ratio <= FIFO_MAX_CPU_VS_TIMER)}")
     lines.append("")
     return lines
@@ -296,6 +346,9 @@ def main() -> int:
     ap.add_argument("--stalls", type=int, default=10, help="stalls per stalled run (10)")
     ap.add_argument("--stall-ms", type=float, default=30.0)
     ap.add_argument("--repeat", type=int, default=3)
+    ap.add_argument("--baseline", type=float, default=2.0,
+                    help="seconds of a short run per repetition whose CPU time is subtracted, "
+                    "so start-up and exit do not count per sample; 0 = off (2)")
     ap.add_argument("--jobs", type=int, default=6, help="real-time runs at once (6)")
     ap.add_argument("--work", default=None, help="keep the runs' files here (default: a "
                     "temporary directory)")
@@ -303,6 +356,8 @@ def main() -> int:
     a = ap.parse_args()
     if a.repeat < 1 or a.jobs < 1 or a.duration <= 0 or a.stalls < 1:
         ap.error("--repeat, --jobs and --stalls must be >= 1, --duration > 0")
+    if not 0 <= a.baseline < a.duration:
+        ap.error("--baseline must be >= 0 and shorter than --duration")
     by_id = {m.id: m for m in MODES}
     unknown = [x for x in a.modes if x not in by_id]
     if unknown:
