@@ -6,9 +6,9 @@ watermark edge with the INT lines wired; ``drdy``), at each rate, with and witho
 stalls (``--stalls`` of ``--stall-ms`` spread over the run; docs/simulator.md "Faults", type
 ``stall``):
 
-- **real time** (``IMUSIM_CPU=1 imusim --truth`` without ``--virtual-time``), ``--repeat`` runs, at most
-  ``--jobs`` at once, the repetitions' configurations interleaved so machine noise hits every
-  one alike: CPU time per recorded sample, and samples lost (Σ GAP counts); CPU time is only
+- **real time** (``IMUSIM_CPU=1 imusim --truth`` without ``--virtual-time``), ``--repeat``
+  runs, at most ``--jobs`` at once, the repetitions' configurations interleaved so machine noise
+  hits every one alike: CPU time per recorded sample, and samples lost (Σ GAP counts); CPU time is only
   meaningful in real time, where the daemon sleeps between reads as it would on the bench.
   With ``--baseline S`` (default 2 s) each repetition also runs S seconds, and CPU per sample
   is the marginal cost (CPU(full) − CPU(short)) / (samples(full) − samples(short)): start-up
