@@ -75,7 +75,10 @@ unsigned int acq_fifo_default_watermark(double odr_hz)
 {
 	/* margin: the sample a drain leaves behind, the dither of timer drains, the drain latency */
 	double room = SENSOR_FIFO_DEPTH - ceil((double)ACQ_FIFO_STALL_BUDGET_NS * odr_hz / 1e9) - 3;
+	double per_interval = floor(odr_hz * (double)ACQ_FIFO_MAX_DRAIN_INTERVAL_NS / 1e9);
 
+	if (room > per_interval)
+		room = per_interval;
 	if (room > ACQ_FIFO_MAX_WATERMARK)
 		return ACQ_FIFO_MAX_WATERMARK;
 	return room < 1 ? 1 : (unsigned int)room;
@@ -370,7 +373,12 @@ static int drain(struct acq_loop *l, struct fifo_sensor *fs, int64_t now, bool f
 	schedule(fs, now);
 	if (!s->irq && fs->fit.n < FIFO_MIN_BRACKETS)
 		return 0;
-	return emit(l, fs, fs->drain_no >= FIFO_LAG_DRAINS ? fs->drain_no - FIFO_LAG_DRAINS : 0);
+	err = emit(l, fs, fs->drain_no >= FIFO_LAG_DRAINS ? fs->drain_no - FIFO_LAG_DRAINS : 0);
+	/* The stamps just accounted are FIFO_LAG_DRAINS drains old; the chip's data is as recent as
+	 * this burst (for the silence check, which the stamps alone would trip once 8 drains take
+	 * 2 s). */
+	acct_alive(&s->a, latch);
+	return err;
 }
 
 static int read_edges(struct fifo_sensor *fs, int64_t now)

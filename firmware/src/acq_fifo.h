@@ -21,12 +21,15 @@
  * one observation per drain, so W stays below the FIFO's depth where a stall would allow more
  * (at 100 Hz and below); 24 gives 200 Hz all the room a 30 ms stall leaves. */
 #define ACQ_FIFO_MAX_WATERMARK 24
+/* ... and drains come at least this often (W <= ODR · 1 s): well inside the silence check's 2 s
+ * (acct.h ACCT_SILENT_NS) at low rates. */
+#define ACQ_FIFO_MAX_DRAIN_INTERVAL_NS (1000 * 1000000LL)
 
-/* The default watermark at odr_hz: the largest W <= 24 that leaves room in the 32-sample FIFO
- * for a 30 ms stall plus three samples of margin (the sample a drain leaves, the dither, the
- * drain latency): 32 - ceil(30 ms · ODR) - 3, i.e. 5 at 800 Hz (1/5 transfer per sample), 17 at
- * 400 Hz, 23 at 200 Hz (with the one TEMP read a second, <= 1/16 transfer per sample at both),
- * 24 at 100 Hz and below. */
+/* The default watermark at odr_hz: the largest W <= 24 and <= ODR · 1 s that leaves room in the
+ * 32-sample FIFO for a 30 ms stall plus three samples of margin (the sample a drain leaves, the
+ * dither, the drain latency): 32 - ceil(30 ms · ODR) - 3, i.e. 5 at 800 Hz (1/5 transfer per
+ * sample), 17 at 400 Hz, 23 at 200 Hz (with the one TEMP read a second, <= 1/16 transfer per
+ * sample at both), 24 at 100 and 50 Hz, 12 at 12.5 Hz, 1 at 1.5625 Hz. */
 unsigned int acq_fifo_default_watermark(double odr_hz);
 
 /* The stated bound of the reconstructed timestamps' error, ns (format.md, ts_error_bound_ns). */

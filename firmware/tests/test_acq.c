@@ -486,7 +486,9 @@ static void test_default_watermark(void **state)
 	assert_int_equal(acq_fifo_default_watermark(400), 17); /* 32 - 12 - 3 */
 	assert_int_equal(acq_fifo_default_watermark(200), 23); /* 32 - 6 - 3 */
 	assert_int_equal(acq_fifo_default_watermark(100), 24); /* 26, capped */
-	assert_int_equal(acq_fifo_default_watermark(12.5), 24);
+	assert_int_equal(acq_fifo_default_watermark(50), 24);
+	assert_int_equal(acq_fifo_default_watermark(12.5), 12); /* a drain every second */
+	assert_int_equal(acq_fifo_default_watermark(1.5625), 1);
 	/* The transaction budget at 200 and 400 Hz: a drain per chip every W samples plus the gyro's
 	 * TEMP read once a second, over the samples of both chips: <= 1/16. */
 	for (int odr = 200; odr <= 400; odr *= 2) {
@@ -501,6 +503,7 @@ static void test_default_watermark(void **state)
 
 		assert_true(w >= 1 && w <= ACQ_FIFO_MAX_WATERMARK);
 		assert_true(w + stall + 1 <= SENSOR_FIFO_DEPTH);
+		assert_true(w == 1 || w / rates[i] <= 1.0); /* drained at least once a second */
 	}
 }
 
