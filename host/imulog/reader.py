@@ -1123,18 +1123,24 @@ class Recording:
             self._cache[rtype] = self._gather_records(rtype, None)
         return self._cache[rtype]
 
-    def _gather_records(self, rtype: int, sid: int | None) -> np.ndarray:
+    def _gather_records(self, rtype: int, sid: int | None, limit: int | None = None) -> np.ndarray:
+        """Records of one type (one sensor's, or all), in file order; the first ``limit``."""
         known = F.RECORD_TYPES[rtype][1]
         ids = self._sid.get(rtype, np.empty(0, np.uint8))
         n = ids.size if sid is None else int(np.count_nonzero(ids == sid))
+        if limit is not None:
+            n = min(n, max(0, int(limit)))
         out = np.empty(n, dtype=known)
         flat = out.view(f"V{known.itemsize}")
         k, a = 0, 0
         for _, _, v in self._field_chunks(self._blocks[rtype], 0, f"V{known.itemsize}"):
+            if k >= n:
+                break
             m = v.size
             if sid is not None:
                 v = v[ids[a : a + m] == sid]
             a += m
+            v = v[: n - k]
             flat[k : k + v.size] = v
             k += v.size
         return out
@@ -1307,9 +1313,13 @@ class Recording:
         """GAP records (structured array, fields of :data:`imulog.format.GAP_DTYPE`)."""
         return self._select(F.REC_GAP, sensor)
 
-    def drains(self, sensor: int | str | SensorInfo | None = None) -> np.ndarray:
+    def drains(self, sensor: int | str | SensorInfo | None = None,
+               limit: int | None = None) -> np.ndarray:
         """DRAIN records (1.1; structured array, fields of :data:`imulog.format.DRAIN_DTYPE`):
-        one per FIFO drain, with the read's start and end times and the edge time (ns)."""
+        one per FIFO drain, with the read's start and end times and the edge time (ns); with
+        ``limit`` and a sensor, only its first ``limit`` drains (read no further)."""
+        if limit is not None and sensor is not None:
+            return self._gather_records(F.REC_DRAIN, self.sensor(sensor).sensor_id, limit)
         return self._select(F.REC_DRAIN, sensor)
 
     def temps(self, sensor: int | str | SensorInfo | None = None) -> np.ndarray:

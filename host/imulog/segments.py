@@ -233,9 +233,11 @@ class RecordingSet:
         """TEMP records of every segment, in order."""
         return self._cat("temps", sensor)
 
-    def drains(self, sensor: int | str | SensorInfo | None = None) -> np.ndarray:
-        """DRAIN records of every segment, in order."""
-        return self._cat("drains", sensor)
+    def drains(self, sensor: int | str | SensorInfo | None = None,
+               limit: int | None = None) -> np.ndarray:
+        """DRAIN records of every segment, in order (the first ``limit``)."""
+        out = self._cat("drains", sensor)
+        return out if limit is None else out[: max(0, int(limit))]
 
     def temps_c(self, sensor: int | str | SensorInfo) -> tuple[np.ndarray, np.ndarray]:
         """Temperatures of one sensor over every segment: (t_ns int64, °C float64)."""

@@ -316,7 +316,10 @@ def measure_rate(rec: Recording, sensor: SensorInfo, t_ns: np.ndarray, seq: np.n
     :func:`timestamp_error_ns` tells. None when neither fits.
     """
     if sensor.acq_mode == F.ACQ_FIFO and seq.size:
-        drains = rec.drains(sensor)
+        # a drain takes about a watermark of samples: twice as many drains as that would need
+        # cover these samples (reading further would only be cut off by max_seq below)
+        wm = max(1, int(sensor.fifo_watermark))
+        drains = rec.drains(sensor, limit=2 * int(seq.size) // wm + 64)
         if len(drains) >= 3:
             g = gaps if gaps is not None else rec.gaps(sensor)
             read_ns, latest, cut, excess, kept = drain_brackets(drains, g, int(seq.max()))

@@ -165,3 +165,18 @@ def test_timestamp_error_from_the_stated_mode():
     assert timestamp_error_ns(r.sensors[1], flags) == 0.0          # event-driven
     r10 = rec(W.Writer([W.GYRO]).bytes())
     assert timestamp_error_ns(r10.sensors[0], flags) == 1e9 / (4 * 200.0)  # 1.0: 2 x ODR polls
+
+
+def test_drains_limit_is_the_first_records() -> None:
+    """drains(sensor, limit=k) reads no further than the sensor's first k DRAIN records."""
+    from pathlib import Path
+
+    from imulog.reader import Recording
+
+    path = Path(__file__).resolve().parents[2] / "tests" / "data" / "golden-v1.1.imlog"
+    with Recording(str(path)) as rec:
+        every = rec.drains(0)
+        assert every.size > 3
+        for k in (0, 1, 3, every.size, every.size + 10):
+            part = rec.drains(0, limit=k)
+            assert part.dtype == every.dtype and np.array_equal(part, every[:k]), k
