@@ -221,26 +221,34 @@ _FRAC_MAX = 0.35      # a recount must be within this many periods of a whole nu
 _EXTRAP_MAX = 0.05    # and the period's error over the gap below this many periods
 
 
-def _lsq(t: np.ndarray, sq: np.ndarray, timestamp_error_ns: float) -> RateFit | None:
-    """Least-squares fit with one offset per run of consecutive seq (``method="lsq"``)."""
-    n = int(t.size)
-    run = np.concatenate(([0], np.cumsum(np.diff(sq) != 1)))
-    nruns = int(run[-1]) + 1
-    size = np.bincount(run, minlength=nruns).astype(np.float64)
-    x = (sq - sq[0]).astype(np.float64)
-    y = (t - t[0]).astype(np.float64)
-    x -= (np.bincount(run, x, nruns) / size)[run]
-    y -= (np.bincount(run, y, nruns) / size)[run]
+def _offset_fit(x: np.ndarray, y: np.ndarray, seg: np.ndarray, nseg: int
+                ) -> tuple[float, np.ndarray, np.ndarray, float, int, np.ndarray] | None:
+    """Least squares y = a_j + T·x with one offset a_j per segment id ``seg`` (0 … nseg − 1).
+
+    ``x`` and ``y`` (float64) are centred per segment in place. Returns (T, residuals, centred x,
+    Σx², degrees of freedom, segment sizes), or None when Σx² is 0."""
+    size = np.bincount(seg, minlength=nseg).astype(np.float64)
+    x -= (np.bincount(seg, x, nseg) / size)[seg]
+    y -= (np.bincount(seg, y, nseg) / size)[seg]
     sxx = float(np.dot(x, x))
     if sxx == 0.0:
         return None
     period = float(np.dot(x, y)) / sxx
+    return period, y - period * x, x, sxx, int(y.size) - nseg - 1, size
+
+
+def _lsq(t: np.ndarray, sq: np.ndarray, timestamp_error_ns: float) -> RateFit | None:
+    """Least-squares fit with one offset per run of consecutive seq (``method="lsq"``)."""
+    run = np.concatenate(([0], np.cumsum(np.diff(sq) != 1)))
+    fit = _offset_fit((sq - sq[0]).astype(np.float64), (t - t[0]).astype(np.float64), run,
+                      int(run[-1]) + 1)
+    if fit is None:
+        return None
+    period, resid, x, sxx, dof, size = fit
     if period <= 0:
         return None
-    dof = n - nruns - 1  # n points, one offset per run, one period
     if dof < 1:
         return None  # two points per run at most: a period, but nothing to judge it by
-    resid = y - period * x
     stderr = float(np.sqrt(np.dot(resid, resid) / dof / sxx))
     delta = max(float(np.abs(resid).max()), float(timestamp_error_ns))
     bound = delta * float(np.abs(x).sum()) / sxx
@@ -339,6 +347,16 @@ def _solve(y: np.ndarray, k: np.ndarray, cut: np.ndarray, ref: float,
     return None
 
 
+def _drift_hull(iv: tuple[float, float], iv1: tuple[float, float] | None,
+                iv2: tuple[float, float] | None) -> tuple[float, float]:
+    """A constant rate puts T in the interval of each half of the record too: if the halves'
+    intervals are disjoint the rate changed (drift), and the hull of the three holds the mean
+    rate; else ``iv`` itself."""
+    if iv1 is not None and iv2 is not None and max(iv1[0], iv2[0]) > min(iv1[1], iv2[1]):
+        return min(iv1[0], iv2[0], iv[0]), max(iv1[1], iv2[1], iv[1])
+    return iv
+
+
 def _block_minima(y: np.ndarray, k: np.ndarray, a: int, b: int, ref: float,
                   q: float) -> tuple[float, float] | None:
     """Period and bound (ns) from the lowest stamp of each block of one segment.
@@ -421,13 +439,9 @@ def _best_fit(y: np.ndarray, k: np.ndarray, cut: np.ndarray, ref: float, q: floa
         # (unless the transfer itself was preempted: those stand out above the band)
         iv = _solve(y, k, cut, ref, ref)
         if iv is not None:
-            # a constant rate puts T in the interval of each half too: if those are disjoint
-            # the rate changed (drift), and the hull of the halves holds the mean rate
             h = y.size // 2
-            iv1 = _solve(y[:h], k[:h], cut[:h - 1], ref, ref) if h >= 2 else None
-            iv2 = _solve(y[h:], k[h:], cut[h:], ref, ref) if y.size - h >= 2 else None
-            if iv1 is not None and iv2 is not None and max(iv1[0], iv2[0]) > min(iv1[1], iv2[1]):
-                iv = (min(iv1[0], iv2[0], iv[0]), max(iv1[1], iv2[1], iv[1]))
+            iv = _drift_hull(iv, _solve(y[:h], k[:h], cut[:h - 1], ref, ref) if h >= 2 else None,
+                             _solve(y[h:], k[h:], cut[h:], ref, ref) if y.size - h >= 2 else None)
         if iv is not None and 0.5 * (iv[1] - iv[0]) < bound:
             period, bound = 0.5 * (iv[0] + iv[1]), 0.5 * (iv[1] - iv[0])
     return period, bound
@@ -633,16 +647,10 @@ def _lsq_segments(y: np.ndarray, k: np.ndarray,
     can be trusted to, max(3 standard errors, δ·Σ|x|/Σx²) with δ the largest residual (the
     worst case if every point were off by δ), and its standard error (ns). None without two
     degrees of freedom."""
-    nseg = int(seg.max()) + 1
-    size = np.bincount(seg, minlength=nseg).astype(np.float64)
-    x = k - (np.bincount(seg, k, nseg) / size)[seg]
-    yy = y - (np.bincount(seg, y, nseg) / size)[seg]
-    sxx = float(np.dot(x, x))
-    dof = int(y.size) - nseg - 1
-    if sxx == 0.0 or dof < 2:
+    fit = _offset_fit(k.astype(np.float64), y.astype(np.float64), seg, int(seg.max()) + 1)
+    if fit is None or fit[4] < 2:
         return None
-    period = float(np.dot(x, yy)) / sxx
-    resid = yy - period * x
+    period, resid, x, sxx, dof, _ = fit
     stderr = float(np.sqrt(np.dot(resid, resid) / dof / sxx))
     bound = float(np.abs(resid).max()) * float(np.abs(x).sum()) / sxx
     return period, max(3.0 * stderr, bound), stderr
@@ -721,10 +729,8 @@ def fit_rate_brackets(read_ns: np.ndarray, latest: np.ndarray, cut: np.ndarray |
         return None
     h = ys.size // 2
     if min(h, ys.size - h) >= 3:
-        iv1 = _bracket_solve(ys[:h], ye[:h], k[:h], c[:h - 1], ref)
-        iv2 = _bracket_solve(ys[h:], ye[h:], k[h:], c[h:], ref)
-        if iv1 is not None and iv2 is not None and max(iv1[0], iv2[0]) > min(iv1[1], iv2[1]):
-            iv = (min(iv1[0], iv2[0], iv[0]), max(iv1[1], iv2[1], iv[1]))
+        iv = _drift_hull(iv, _bracket_solve(ys[:h], ye[:h], k[:h], c[:h - 1], ref),
+                         _bracket_solve(ys[h:], ye[h:], k[h:], c[h:], ref))
     period, bound = 0.5 * (iv[0] + iv[1]), 0.5 * (iv[1] - iv[0])
     method, edge_stderr = "drain", 0.0
     if edges is not None and np.asarray(edges[0]).size >= 4:
