@@ -153,10 +153,9 @@ static void sim_setup(void)
 		goto bad;
 	}
 	snprintf(bus_path, sizeof(bus_path), "/dev/i2c-%d", scn.bus);
-	if (state.vt_on) {
+	if (state.vt_on)
 		vtime_init(&state.vt, scn.vtime.monotonic_start_ns, scn.vtime.start_time_ns);
-		state.bus_bit_ns = 1e9 / scn.vtime.bus_speed_hz;
-	}
+	state.bus_bit_ns = 1e9 / scn.vtime.bus_speed_hz;
 	now = simclock_now();
 	sim_truth_set_scenario(&scn);
 	sim_i2c_bus_init(&state.bus);
@@ -294,7 +293,9 @@ static mode_t open_mode(int flags, va_list ap)
 }
 
 /* Every bus call (ioctl, read, write of a bus fd) is one CPU bracket of the simulator
- * (truth.h), from bus_begin() to bus_end(). */
+ * (truth.h), from bus_begin() to bus_unlock(); the transfer's time (bus_end) is outside it: in
+ * real time the caller sleeps for it, as a kernel I2C adapter driver blocks the caller until
+ * the transfer completes, and that wait is the program's cost, not the simulator's. */
 
 /* End of a bus call that returned ok or not (sim_lock held by the caller, released here):
  * the transfer counted in the truth record, the mirror of the next stall, and what the
@@ -482,8 +483,9 @@ API int ioctl(int fd, unsigned long req, ...)
 	int64_t now = bus_begin();
 	pthread_mutex_lock(&state.sim_lock);
 	long r = sim_i2c_ioctl(&state.bus, &files[fd], req, arg, now);
-	bus_end(bus_unlock(r >= 0));
+	struct bus_cost cost = bus_unlock(r >= 0);
 	sim_truth_cpu_leave();
+	bus_end(cost);
 	if (r < 0) {
 		errno = (int)-r;
 		return -1;
@@ -502,8 +504,9 @@ API ssize_t read(int fd, void *buf, size_t n)
 	int64_t now = bus_begin();
 	pthread_mutex_lock(&state.sim_lock);
 	ssize_t r = sim_i2c_read(&state.bus, &files[fd], buf, n, now);
-	bus_end(bus_unlock(r >= 0));
+	struct bus_cost cost = bus_unlock(r >= 0);
 	sim_truth_cpu_leave();
+	bus_end(cost);
 	if (r < 0) {
 		errno = (int)-r;
 		return -1;
@@ -519,8 +522,9 @@ API ssize_t write(int fd, const void *buf, size_t n)
 	int64_t now = bus_begin();
 	pthread_mutex_lock(&state.sim_lock);
 	ssize_t r = sim_i2c_write(&state.bus, &files[fd], buf, n, now);
-	bus_end(bus_unlock(r >= 0));
+	struct bus_cost cost = bus_unlock(r >= 0);
 	sim_truth_cpu_leave();
+	bus_end(cost);
 	if (r < 0) {
 		errno = (int)-r;
 		return -1;

@@ -117,8 +117,9 @@ struct bus_cost {
 /* Before a bus call: take a due host stall; returns the simulator time of the transfer.
  * Called without sim_lock; the caller then takes sim_lock. */
 PRELOAD_HIDDEN int64_t bus_begin(void);
-/* After a bus call, with sim_lock released: the transfer's time passes (virtual time), or
- * the fault's extra time is slept (real time). */
+/* After a bus call, with sim_lock released and outside the simulator's CPU bracket: the
+ * transfer's time (bits at the bus speed, plus a fault's extra) passes: virtual time advances,
+ * real time is slept (the caller blocks, as with a kernel adapter driver). */
 PRELOAD_HIDDEN void bus_end(struct bus_cost cost);
 /* read() of an fd whose kind is FD_VTIMER. */
 PRELOAD_HIDDEN ssize_t vt_timer_read(int fd, void *buf, size_t n);

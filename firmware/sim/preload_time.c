@@ -121,8 +121,10 @@ void bus_end(struct bus_cost cost)
 	if (st->vt_on)
 		vtime_advance(&st->vt, (int64_t)((double)cost.bits * st->bus_bit_ns + 0.5) +
 					       cost.extra_ns);
-	else if (cost.extra_ns > 0)
-		real_sleep_ns(cost.extra_ns); /* slow transfer / timeout: the ioctl takes longer */
+	else if (cost.bits || cost.extra_ns > 0)
+		/* The caller blocks for the transfer (bus time, and a slow transfer's or timeout's
+		 * extra), as with a kernel adapter driver that waits for the transfer's completion. */
+		real_sleep_ns((int64_t)((double)cost.bits * st->bus_bit_ns + 0.5) + cost.extra_ns);
 }
 
 /* Model time in virtual mode: the virtual monotonic clock (never takes a stall itself). */
