@@ -3,8 +3,8 @@
 - kill -9 of ``imusim -- imulogd`` at seeded random instants, in real time (a crash cannot be
   staged in virtual time): the file reads with no problem at all (a torn tail is not one), every
   sample read is one the daemon produced in order, and the samples missing at the tail are at
-  most the flush interval (0.5 s) plus the fsync interval (1 s) at the rate, plus a margin for a
-  loaded machine.
+  most the flush age (1 s: a record is handed to the kernel at most 1 s after its time stamp)
+  at the rate, plus a margin for a loaded machine.
 - a full filesystem (a 64 KiB tmpfs in a private mount namespace, where ``unshare -m`` and
   ``mount`` are allowed; skipped with the reason elsewhere): exit code 5, one line naming the
   error, and every completed block readable.
@@ -27,8 +27,8 @@ from simrun import IMULOGD, IMUSIM
 
 RATE_HZ = 200
 TRIALS = 20
-#: Tail loss allowed, s: flush interval 0.5 s + fsync interval 1 s + 1 s for a loaded machine
-#: (a kill -9 keeps what write() handed to the kernel, so 0.5 s is the expected worst case).
+#: Tail loss allowed, s: the flush age 1 s + 1.5 s for a loaded machine (a kill -9 keeps what
+#: write() handed to the kernel, so the fsync interval does not count; 1 s is the expected worst).
 TAIL_S = 2.5
 
 

@@ -6,7 +6,12 @@
 #include <stdatomic.h>
 #include <stdlib.h>
 #include <string.h>
+#include <sys/uio.h>
 #include <unistd.h>
+
+/* Writes handed over together (one recw_write, or several queued before the thread ran) go out
+ * in one writev() of at most this many buffers. */
+#define BATCH_MAX 16
 
 enum op { OP_WRITE, OP_FSYNC, OP_SWITCH };
 
@@ -33,10 +38,11 @@ struct rec_writer {
 	bool stop;
 };
 
-static int write_all(int fd, const uint8_t *buf, size_t len)
+/* Write every byte of iov[0..n) (advancing over partial writes); 0 or -errno. */
+static int writev_all(int fd, struct iovec *iov, int n)
 {
-	while (len) {
-		ssize_t w = write(fd, buf, len);
+	while (n > 0) {
+		ssize_t w = writev(fd, iov, n);
 
 		if (w < 0) {
 			if (errno == EINTR)
@@ -45,8 +51,12 @@ static int write_all(int fd, const uint8_t *buf, size_t len)
 		}
 		if (w == 0)
 			return -EIO;
-		buf += w;
-		len -= (size_t)w;
+		for (; n > 0 && (size_t)w >= iov->iov_len; iov++, n--)
+			w -= (ssize_t)iov->iov_len;
+		if (n > 0) {
+			iov->iov_base = (uint8_t *)iov->iov_base + w;
+			iov->iov_len -= (size_t)w;
+		}
 	}
 	return 0;
 }
@@ -68,16 +78,20 @@ static void set_err(struct rec_writer *w, int err)
 		atomic_compare_exchange_strong(&w->err, &zero, err);
 }
 
-/* One operation, in whichever thread writes. After an error only fd switches are done (so the
- * right fd is closed at the end). */
-static void run_op(struct rec_writer *w, const struct entry *e)
+/* A run of operations (a chain of n entries: either OP_WRITEs, written with one writev, or one
+ * other operation), in whichever thread writes. After an error only fd switches are done (so
+ * the right fd is closed at the end). */
+static void run_ops(struct rec_writer *w, const struct entry *e, int n)
 {
 	int failed = atomic_load(&w->err);
+	struct iovec iov[BATCH_MAX];
 
 	switch (e->op) {
 	case OP_WRITE:
+		for (int i = 0; i < n; i++, e = e->next)
+			iov[i] = (struct iovec){ .iov_base = (void *)e->data, .iov_len = e->len };
 		if (!failed)
-			set_err(w, write_all(w->fd, e->data, e->len));
+			set_err(w, writev_all(w->fd, iov, n));
 		break;
 	case OP_FSYNC:
 		if (!failed)
@@ -99,23 +113,34 @@ static void *writer_main(void *arg)
 
 	pthread_mutex_lock(&w->mu);
 	for (;;) {
-		struct entry *e;
+		struct entry *e, *end;
+		int n = 1;
 
 		while (!w->head && !w->stop)
 			pthread_cond_wait(&w->more, &w->mu);
 		e = w->head;
 		if (!e)
 			break; /* stop, and nothing left */
-		w->head = e->next;
+		end = e;
+		if (e->op == OP_WRITE)
+			for (; n < BATCH_MAX && end->next && end->next->op == OP_WRITE; n++)
+				end = end->next;
+		w->head = end->next;
 		if (!w->head)
 			w->tail = NULL;
+		end->next = NULL;
 		w->busy = true;
 		pthread_mutex_unlock(&w->mu);
-		run_op(w, e);
+		run_ops(w, e, n);
 		pthread_mutex_lock(&w->mu);
-		if (e->op == OP_WRITE)
-			w->queued -= e->len;
-		free(e);
+		while (e) {
+			struct entry *next = e->next;
+
+			if (e->op == OP_WRITE)
+				w->queued -= e->len;
+			free(e);
+			e = next;
+		}
 		w->busy = false;
 		if (!w->head)
 			pthread_cond_broadcast(&w->idle);
@@ -197,7 +222,7 @@ static int enqueue(struct rec_writer *w, struct entry *first, struct entry *last
 }
 
 int recw_write(struct rec_writer *w, const uint8_t *const bufs[], const size_t lens[],
-	       unsigned int n)
+	       unsigned int n, bool then_fsync)
 {
 	struct entry *first = NULL, *last = NULL;
 	size_t total = 0;
@@ -206,26 +231,41 @@ int recw_write(struct rec_writer *w, const uint8_t *const bufs[], const size_t l
 	if (err)
 		return err;
 	if (!w->threaded) {
-		for (unsigned int i = 0; i < n && !err; i++)
-			err = write_all(w->fd, bufs[i], lens[i]);
+		for (unsigned int i = 0; i < n && !err; i += BATCH_MAX) {
+			struct iovec iov[BATCH_MAX];
+			unsigned int k = n - i < BATCH_MAX ? n - i : BATCH_MAX;
+
+			for (unsigned int j = 0; j < k; j++)
+				iov[j] = (struct iovec){ .iov_base = (void *)bufs[i + j],
+							 .iov_len = lens[i + j] };
+			err = writev_all(w->fd, iov, (int)k);
+		}
+		if (!err && then_fsync)
+			err = sync_fd(w->fd);
 		set_err(w, err);
 		return recw_error(w);
 	}
-	for (unsigned int i = 0; i < n; i++) {
-		struct entry *e = malloc(sizeof(*e) + lens[i]);
+	for (unsigned int i = 0; i <= n; i++) {
+		bool sync = i == n;
+		struct entry *e;
 
+		if (sync && !then_fsync)
+			break;
+		e = malloc(sizeof(*e) + (sync ? 0 : lens[i]));
 		if (!e) {
 			free_chain(first);
 			return -ENOMEM;
 		}
-		*e = (struct entry){ .op = OP_WRITE, .len = lens[i] };
-		memcpy(e->data, bufs[i], lens[i]);
+		*e = (struct entry){ .op = sync ? OP_FSYNC : OP_WRITE, .len = sync ? 0 : lens[i] };
+		if (!sync) {
+			memcpy(e->data, bufs[i], lens[i]);
+			total += lens[i];
+		}
 		if (last)
 			last->next = e;
 		else
 			first = e;
 		last = e;
-		total += lens[i];
 	}
 	return first ? enqueue(w, first, last, total) : 0;
 }
@@ -259,7 +299,7 @@ int recw_switch(struct rec_writer *w, int new_fd)
 	int err;
 
 	if (!w->threaded) {
-		run_op(w, &e);
+		run_ops(w, &e, 1);
 		return recw_error(w);
 	}
 	err = queue_op(w, OP_SWITCH, new_fd);
@@ -267,7 +307,7 @@ int recw_switch(struct rec_writer *w, int new_fd)
 		/* Not queued (no memory, or a sticky error): do it here once the thread is idle, so
 		 * the switch still happens and the right fd is closed at the end. */
 		recw_wait(w);
-		run_op(w, &e);
+		run_ops(w, &e, 1);
 	}
 	return recw_error(w);
 }

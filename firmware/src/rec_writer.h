@@ -24,11 +24,12 @@ struct rec_writer;
  * thread with a queue of queue_bytes. NULL on failure, *err set. */
 struct rec_writer *recw_open(int fd, bool threaded, size_t queue_bytes, int *err);
 
-/* Write n buffers, in order, each with one write() (all or nothing for the queue: -ENOBUFS if
- * the queued bytes plus the total would exceed the queue and the queue is not empty). The
- * buffers are copied; the caller keeps them. */
+/* Write n buffers, in order (one writev() per up to 16 buffers handed over together), then,
+ * if then_fsync, fsync the file: one hand-over to the thread (all or nothing for the queue:
+ * -ENOBUFS if the queued bytes plus the total would exceed the queue and the queue is not
+ * empty). The buffers are copied; the caller keeps them. */
 int recw_write(struct rec_writer *w, const uint8_t *const bufs[], const size_t lens[],
-	       unsigned int n);
+	       unsigned int n, bool then_fsync);
 /* fsync the file (synchronous) or queue an fsync after everything queued so far. A file that
  * cannot be synced (EINVAL, EROFS: a pipe, /dev/null) is not an error. */
 int recw_fsync(struct rec_writer *w);

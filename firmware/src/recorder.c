@@ -245,28 +245,30 @@ static size_t seal_block(struct rec *r, uint8_t *buf, uint32_t seq, uint16_t typ
 	return REC_BLOCK_HEADER_LEN + (size_t)payload;
 }
 
-/* Hand n sealed buffers (blocks, or the header) to the writer, all or nothing. blocking: after
- * a full queue, wait for it to drain and try once more (an empty queue takes any one write). */
+/* Hand n sealed buffers (blocks, or the header) to the writer, all or nothing, followed by an
+ * fsync if sync (in the same hand-over). blocking: after a full queue, wait for it to drain and
+ * try once more (an empty queue takes any one write). */
 static int emit(struct rec *r, const uint8_t *const bufs[], const size_t lens[], unsigned int n,
-		uint32_t n_blocks, bool blocking)
+		uint32_t n_blocks, bool blocking, bool sync)
 {
-	int err = recw_write(r->w, bufs, lens, n);
+	int err = recw_write(r->w, bufs, lens, n, sync);
 
 	if (err == -ENOBUFS && blocking) {
 		recw_wait(r->w);
-		err = recw_write(r->w, bufs, lens, n);
+		err = recw_write(r->w, bufs, lens, n, sync);
 	}
 	if (err < 0)
 		return fail(r, err);
 	for (unsigned int i = 0; i < n; i++)
 		r->bytes += lens[i];
 	r->block_seq += n_blocks;
-	r->dirty = true;
+	r->dirty = !sync;
 	return 0;
 }
 
-/* Complete every pending block, in flush order, as one hand-over to the writer. */
-static int flush_pending(struct rec *r, bool blocking)
+/* Complete every pending block, in flush order, as one hand-over to the writer (with an fsync
+ * after them if sync). */
+static int flush_pending(struct rec *r, bool blocking, bool sync)
 {
 	const uint8_t *bufs[P_COUNT];
 	size_t lens[P_COUNT];
@@ -284,9 +286,16 @@ static int flush_pending(struct rec *r, bool blocking)
 				     pending_spec[i].len, p->n);
 		bufs[n++] = p->buf;
 	}
-	if (!n)
+	if (!n) {
+		if (sync && r->dirty) {
+			err = recw_fsync(r->w);
+			if (err < 0)
+				return fail(r, err);
+			r->dirty = false;
+		}
 		return 0;
-	err = emit(r, bufs, lens, n, n, blocking);
+	}
+	err = emit(r, bufs, lens, n, n, blocking, sync);
 	if (err < 0)
 		return err;
 	for (int i = 0; i < P_COUNT; i++)
@@ -296,7 +305,7 @@ static int flush_pending(struct rec *r, bool blocking)
 
 int rec_flush(struct rec *r)
 {
-	int err = flush_pending(r, true);
+	int err = flush_pending(r, true, false);
 
 	if (err < 0)
 		return err;
@@ -316,7 +325,7 @@ static uint8_t *reserve(struct rec *r, int i, uint8_t sensor_id, int64_t t_ns, i
 	if (*err)
 		return NULL;
 	if (p->n == pending_spec[i].cap) {
-		*err = flush_pending(r, false);
+		*err = flush_pending(r, false, false);
 		if (*err < 0)
 			return NULL;
 	}
@@ -338,7 +347,7 @@ static int after_append(struct rec *r, int i)
 	int err = 0;
 
 	if (r->p[i].n == pending_spec[i].cap)
-		err = flush_pending(r, false);
+		err = flush_pending(r, false, false);
 	return err == -ENOBUFS ? 0 : err;
 }
 
@@ -422,25 +431,23 @@ int rec_drain(struct rec *r, uint8_t sensor_id, uint32_t seq_first, uint16_t n_s
 
 int rec_tick(struct rec *r, int64_t now_ns)
 {
+	bool sync = now_ns - r->last_fsync_ns >= r->fsync_interval_ns, flush = sync;
 	int err;
 
 	if (check(r))
 		return r->err;
-	for (int i = 0; i < P_COUNT; i++) {
-		if (r->p[i].n && now_ns - r->p[i].first_ns >= REC_FLUSH_INTERVAL_NS) {
-			err = flush_pending(r, false);
-			if (err < 0 && err != -ENOBUFS) /* a full queue: try again next tick */
-				return err;
-			break;
-		}
-	}
-	if (r->dirty && now_ns - r->last_fsync_ns >= r->fsync_interval_ns) {
+	for (int i = 0; i < P_COUNT && !flush; i++)
+		flush = r->p[i].n && now_ns - r->p[i].first_ns >= REC_FLUSH_INTERVAL_NS;
+	if (!flush)
+		return 0;
+	/* One hand-over: the pending blocks, and the fsync when it is due. */
+	err = flush_pending(r, false, sync);
+	if (err == -ENOBUFS)
+		return 0; /* a full queue: the blocks stay pending, tried again next tick */
+	if (err < 0)
+		return err;
+	if (sync)
 		r->last_fsync_ns = now_ns;
-		r->dirty = false;
-		err = recw_fsync(r->w);
-		if (err < 0)
-			return fail(r, err);
-	}
 	return 0;
 }
 
@@ -519,7 +526,7 @@ struct rec *rec_open_fd(int fd, const char *path, const struct rec_header *h,
 		const uint8_t *hb = r->hdr;
 
 		/* Waited for: a header that cannot be written is an open failure. */
-		e = emit(r, &hb, &r->hdr_len, 1, 0, false);
+		e = emit(r, &hb, &r->hdr_len, 1, 0, false, false);
 		if (!e)
 			e = recw_wait(r->w);
 	}
@@ -576,14 +583,14 @@ static int write_end(struct rec *r, const struct rec_end *ends, uint16_t stop_re
 	}
 	len = seal_block(r, b, r->block_seq, REC_TYPE_END, REC_LEN_END, r->n_sensors);
 	cb = b;
-	err = emit(r, &cb, &len, 1, 1, true);
+	err = emit(r, &cb, &len, 1, 1, true, false);
 	free(b);
 	return err;
 }
 
 int rec_close(struct rec *r, const struct rec_end *ends, uint16_t stop_reason, int64_t now_ns)
 {
-	int err = flush_pending(r, true), cerr;
+	int err = flush_pending(r, true, false), cerr;
 
 	if (!err && ends)
 		err = write_end(r, ends, stop_reason, now_ns);
@@ -615,7 +622,7 @@ int rec_rotate(struct rec *r, const char *path, uint64_t new_file_id, const stru
 		free(np);
 		return fd;
 	}
-	err = flush_pending(r, true);
+	err = flush_pending(r, true, false);
 	if (!err)
 		err = write_end(r, ends, REC_STOP_ROTATED, now_ns);
 	if (!err)
@@ -633,7 +640,7 @@ int rec_rotate(struct rec *r, const char *path, uint64_t new_file_id, const stru
 	r->path = np;
 	hb = r->hdr;
 	r->last_fsync_ns = now_ns;
-	return emit(r, &hb, &r->hdr_len, 1, 0, true);
+	return emit(r, &hb, &r->hdr_len, 1, 0, true, false);
 }
 
 const char *rec_path(const struct rec *r)

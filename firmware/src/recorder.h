@@ -1,12 +1,13 @@
 /* recorder.h - writer of the imulog recording format v1.1 (docs/format.md).
  *
  * The handle is opaque. Records are queued in one pending block per record type and completed as
- * blocks (one write() each) by the flush rules of format.md §4:
- *   - the SAMPLE block is completed when it holds 4096 records or 0.5 s after its first record,
- *     and every other pending block at the same moment, in the order EVENT, GAP, DRAIN, SAMPLE,
- *     TEMP (so GAP and DRAIN come before SAMPLE); a non-SAMPLE block that fills up, or whose
- *     first record is 0.5 s old, triggers the same flush;
- *   - fsync at most once per fsync interval (measured by rec_tick) and at close.
+ * blocks by the flush rules of format.md §4:
+ *   - every pending block is completed at each fsync tick (rec_tick, once per fsync interval,
+ *     default 1 s), when one of them fills up (SAMPLE: 4096 records), and when the first record
+ *     of one is REC_FLUSH_INTERVAL_NS (1 s) old (for fsync intervals above 1 s); always all of
+ *     them, in the order EVENT, GAP, DRAIN, SAMPLE, TEMP (so GAP and DRAIN come before SAMPLE);
+ *   - the blocks of a tick and its fsync are one hand-over to the writer thread (one wake-up,
+ *     one writev), and fsync happens at most once per fsync interval and at close.
  *
  * Writer thread (default): completed blocks go to a bounded queue that one writer thread drains
  * with write()/fsync(), so storage never blocks the caller. The thread never reads a clock (the
@@ -38,7 +39,7 @@
 #define REC_BLOCK_HEADER_LEN 32
 #define REC_MAX_SENSORS 16
 #define REC_SAMPLE_BLOCK_MAX 4096
-#define REC_FLUSH_INTERVAL_NS 500000000LL
+#define REC_FLUSH_INTERVAL_NS 1000000000LL
 #define REC_FSYNC_INTERVAL_NS 1000000000LL
 #define REC_QUEUE_BYTES (16u << 20)  /* default writer-thread queue */
 

@@ -416,7 +416,8 @@ static void test_sample_block_flushed_at_4096(void **state)
 	rd_free(&f);
 }
 
-static void test_time_based_flush(void **state)
+/* Pending blocks go out at each fsync tick (one hand-over with the fsync). */
+static void test_flush_at_the_fsync_tick(void **state)
 {
 	struct tmp *t = *state;
 	struct rec_sensor s[2];
@@ -424,17 +425,43 @@ static void test_time_based_flush(void **state)
 	struct rec *r;
 
 	make_sensors(s);
-	r = open_rec(t->path, 1, s);
-	assert_int_equal(rec_sample(r, 0, 0, T0 + 1000, raw, 0), 0);
-	assert_int_equal(rec_tick(r, T0 + 1000 + 499999999), 0);
+	r = open_rec(t->path, 1, s); /* fsync interval 1 s from T0 */
+	assert_int_equal(rec_sample(r, 0, 0, T0 + 600000000, raw, 0), 0);
+	assert_int_equal(rec_tick(r, T0 + 999999999), 0);
 	assert_int_equal(rec_blocks_written(r), 0);
-	assert_int_equal(rec_tick(r, T0 + 1000 + 500000000), 0);
+	assert_int_equal(rec_tick(r, T0 + 1000000000), 0); /* 0.4 s old, but the tick is due */
 	assert_int_equal(rec_blocks_written(r), 1);
-	/* An EVENT alone (no samples, e.g. every read failing) is flushed by the same rule. */
-	assert_int_equal(rec_event(r, 0, REC_EVENT_READ_ERROR, T0 + 2 * 1000000000LL, "EIO"), 0);
-	assert_int_equal(rec_tick(r, T0 + 2 * 1000000000LL + 500000000), 0);
+	/* An EVENT alone (no samples, e.g. every read failing) goes out by the same rule. */
+	assert_int_equal(rec_event(r, 0, REC_EVENT_READ_ERROR, T0 + 1500000000, "EIO"), 0);
+	assert_int_equal(rec_tick(r, T0 + 1999999999), 0);
+	assert_int_equal(rec_blocks_written(r), 1);
+	assert_int_equal(rec_tick(r, T0 + 2000000000), 0);
 	assert_int_equal(rec_blocks_written(r), 2);
 	assert_int_equal(rec_close(r, zero_ends, 0, T0 + 3 * 1000000000LL), 0);
+}
+
+/* With a long fsync interval, a block is still completed 1 s after its first record. */
+static void test_time_based_flush(void **state)
+{
+	struct tmp *t = *state;
+	struct rec_sensor s[2];
+	const int16_t raw[3] = { 0, 0, 0 };
+	const struct rec_opts o = { .fsync_interval_ns = 10 * 1000000000LL };
+	struct rec *r;
+
+	make_sensors(s);
+	r = open_rec_opts(t->path, 1, s, &o);
+	assert_int_equal(rec_sample(r, 0, 0, T0 + 1000, raw, 0), 0);
+	assert_int_equal(rec_tick(r, T0 + 1000 + 999999999), 0);
+	assert_int_equal(rec_blocks_written(r), 0);
+	assert_int_equal(rec_tick(r, T0 + 1000 + 1000000000), 0);
+	assert_int_equal(rec_blocks_written(r), 1);
+	assert_int_equal(rec_event(r, 0, REC_EVENT_READ_ERROR, T0 + 2 * 1000000000LL, "EIO"), 0);
+	assert_int_equal(rec_tick(r, T0 + 3 * 1000000000LL - 1), 0);
+	assert_int_equal(rec_blocks_written(r), 1);
+	assert_int_equal(rec_tick(r, T0 + 3 * 1000000000LL), 0);
+	assert_int_equal(rec_blocks_written(r), 2);
+	assert_int_equal(rec_close(r, zero_ends, 0, T0 + 4 * 1000000000LL), 0);
 }
 
 static void test_dev_full_at_open(void **state)
@@ -756,6 +783,7 @@ int main(void)
 		cmocka_unit_test_setup_teardown(test_open_refuses_negative_times, setup, teardown),
 		cmocka_unit_test_setup_teardown(test_gap_flushed_before_sample, setup, teardown),
 		cmocka_unit_test_setup_teardown(test_sample_block_flushed_at_4096, setup, teardown),
+		cmocka_unit_test_setup_teardown(test_flush_at_the_fsync_tick, setup, teardown),
 		cmocka_unit_test_setup_teardown(test_time_based_flush, setup, teardown),
 		cmocka_unit_test(test_dev_full_at_open),
 		cmocka_unit_test_setup_teardown(test_open_leaves_no_empty_file, setup, teardown),
