@@ -9,6 +9,13 @@
  * to float precision. An observation far off the current fit (a late stamp after a scheduling
  * stall) is rejected once the fit is established.
  *
+ * Cost: O(1) per observation. The fit is made from running sums of the observations'
+ * differences from a base observation (int64 sums of dk and dt; double sums of dk², dk·dt and
+ * dt², whose terms are exact below 2^53), updated as observations enter and leave the window;
+ * the base moves to the newest observation and the sums are recomputed every TSFIT_WINDOW
+ * observations, so the differences stay within about one window's span and the rounding of
+ * removed terms cannot accumulate.
+ *
  * Error rule: cannot fail.
  */
 #ifndef IMULOG_TSFIT_H
@@ -24,6 +31,11 @@ struct tsfit {
 	int64_t k[TSFIT_WINDOW];
 	int64_t t[TSFIT_WINDOW];
 	unsigned int n, head;     /* observations held, index of the oldest */
+	/* Running sums over the window of dk = k − base_k, dt = t − base_t. */
+	int64_t base_k, base_t;
+	int64_t s_k, s_t;
+	double s_kk, s_kt, s_tt;
+	unsigned int since_rebase; /* observations added since the base moved */
 	/* The fit. */
 	int64_t k_ref, t_ref;     /* centroid (rounded) of the observations */
 	double dt_ref;            /* t at k_ref minus t_ref, ns (the centroid's fraction) */

@@ -8,6 +8,7 @@
 #include <cmocka.h>
 
 #include <math.h>
+#include <stdlib.h>
 
 #include "assert_near.h"
 #include "tsfit.h"
@@ -242,6 +243,59 @@ static void test_outlier_gate(void **state)
 }
 
 /* A fitted period more than 10 % off nominal is not a chip clock: the last good period stays. */
+/* The fit computed from scratch over the last `n` observations (two-pass centred least squares,
+ * the definition the running sums must reproduce). */
+static void reference_fit(const int64_t *k, const int64_t *t, unsigned int n, double nominal,
+			  double *period, double *at_last)
+{
+	double mk = 0, mt = 0, skk = 0, skt = 0;
+
+	for (unsigned int i = 0; i < n; i++) {
+		mk += (double)(k[i] - k[n - 1]);
+		mt += (double)(t[i] - t[n - 1]);
+	}
+	mk /= n;
+	mt /= n;
+	for (unsigned int i = 0; i < n; i++) {
+		double dk = (double)(k[i] - k[n - 1]) - mk, dt = (double)(t[i] - t[n - 1]) - mt;
+
+		skk += dk * dk;
+		skt += dk * dt;
+	}
+	*period = skt / skk;
+	(void)nominal;
+	*at_last = mt + *period * (0.0 - mk); /* t at k[n-1], relative to t[n-1] */
+}
+
+/* 20 000 noisy bracket observations at 3 h scale (k ≈ 8.6e6, t ≈ 1e13 ns), the window sliding
+ * and the base moving many times: period and modelled instants equal a from-scratch fit. */
+static void test_running_sums_equal_a_fit_from_scratch(void **state)
+{
+	enum { N_OBS = 20000 };
+	static int64_t ks[N_OBS], ts[N_OBS];
+	struct tsfit f;
+	uint64_t seed = 0x9E3779B97F4A7C15ull;
+
+	(void)state;
+	tsfit_reset(&f, NOMINAL_NS);
+	for (int i = 0; i < N_OBS; i++) {
+		ks[i] = K_BIG + 5LL * i + (int64_t)(xs_uniform(&seed) * 3.0);
+		ts[i] = T_BIG + (int64_t)llround((double)(ks[i] - K_BIG) * 1252500.0 +
+						 xs_uniform(&seed) * 1250000.0);
+		assert_true(tsfit_add(&f, ks[i], ts[i]));
+		if (i % 997 == 0 || i == N_OBS - 1) {
+			unsigned int n = i + 1 < TSFIT_WINDOW ? (unsigned int)i + 1 : TSFIT_WINDOW;
+			double p, at;
+
+			if (n < 2)
+				continue;
+			reference_fit(ks + i + 1 - n, ts + i + 1 - n, n, NOMINAL_NS, &p, &at);
+			assert_near(f.period_ns, p, 1e-9 * p);
+			assert_true(llabs(tsfit_at(&f, ks[i]) - (ts[i] + llround(at))) <= 1);
+		}
+	}
+}
+
 static void test_period_guard(void **state)
 {
 	struct tsfit f;
@@ -279,6 +333,7 @@ int main(void)
 		cmocka_unit_test(test_window_slides),
 		cmocka_unit_test(test_outlier_gate),
 		cmocka_unit_test(test_period_guard),
+		cmocka_unit_test(test_running_sums_equal_a_fit_from_scratch),
 	};
 	return cmocka_run_group_tests(tests, NULL, NULL);
 }
