@@ -3,9 +3,10 @@ scene the bench-static one plus one fault, then ``imulog analyze --json``.
 
 Each check trips on the scene made for it, at the time the scene puts the fault, and a clean
 bench-static run gives no warning. ``record_length`` is the fit's own statement (a rising term
-more than 1σ from 0 but not selected, with the record length it would need): the bench scene
-has a rate random walk on both chips, so a clean but short run may carry it; wherever it
-appears it must match a term the fit calls too short, and no other check may fire on a clean run.
+more than 1σ from 0 but not selected, with the record length it would need), a *note*: the
+bench scene has a rate random walk on both chips, so a clean but short run may carry it;
+wherever it appears it must match a term the fit calls too short, it never fails ``--strict``,
+and no other check may fire on a clean run.
 """
 
 from __future__ import annotations
@@ -67,8 +68,16 @@ def test_clean_bench_static_run_gives_no_warning(tmp_path):
 
 @pytest.mark.parametrize("seed", [2, 3])
 def test_clean_runs_of_other_seeds_trip_no_static_base_check(tmp_path, seed):
-    d = _analyze(_record(tmp_path, f"clean{seed}", duration=600.0, seed=seed))
+    p = _record(tmp_path, f"clean{seed}", duration=600.0, seed=seed)
+    d = _analyze(p)
     assert {c["check"] for c in d["checks"]} <= {"record_length"}
+    # record_length is a note (what the record cannot answer), never a warning: the axes stay
+    # valid and --strict passes a clean short run
+    assert all(c["severity"] == "note" for c in d["checks"])
+    assert all(a["valid"] for a in d["axes"])
+    r = imulog("analyze", p, "--strict")
+    assert r.returncode == 0, r.stderr
+    assert "warning:" not in r.stdout
 
 
 def test_rocking_is_motion_over_the_whole_run(tmp_path):

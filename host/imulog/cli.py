@@ -179,11 +179,12 @@ def _run(args: argparse.Namespace) -> None:
         plot(doc, args.plot)
         doc["plot"] = args.plot
     # (set before the output: a reader that closes the pipe early does not hide the failure)
-    args.strict_failed = bool(getattr(args, "strict", False) and doc.get("checks"))
+    warned = [c for c in doc.get("checks") or [] if c.get("severity", "warning") == "warning"]
+    args.strict_failed = bool(getattr(args, "strict", False) and warned)
     _emit_json(doc) if args.json else show(doc)
     if args.strict_failed:
-        kinds = sorted({c["check"] for c in doc["checks"]})
-        raise ValidityError(f"{args.file}: {len(doc['checks'])} validity warning(s) "
+        kinds = sorted({c["check"] for c in warned})
+        raise ValidityError(f"{args.file}: {len(warned)} validity warning(s) "
                             f"({', '.join(kinds)}) and --strict; see the warnings above")
 
 

@@ -125,7 +125,8 @@ def analyze_report(path: str | list[str], sensor: str | None = None, per_decade:
     bar.close()
     out["checks"] = [c.as_dict() for c in checks]
     for ax in out["axes"]:
-        ax["valid"] = not any(c.concerns(ax["sensor"], ax["name"]) for c in checks)
+        ax["valid"] = not any(c.is_warning and c.concerns(ax["sensor"], ax["name"])
+                              for c in checks)
     return out
 
 
@@ -138,7 +139,7 @@ def _mark(r: dict[str, Any], a: dict[str, Any]) -> str:
     if a.get("valid", True):
         return ""
     static = any(c["check"] in STATIC_CHECKS and _concern(c, a["sensor"], a["name"])
-                 for c in r.get("checks", []))
+                 for c in r.get("checks", []) if c.get("severity", "warning") == "warning")
     return "  (run not static: see warnings)" if static else "  (see warnings)"
 
 
@@ -159,7 +160,7 @@ def print_analyze(r: dict[str, Any]) -> None:
             print(f"  note: {note}")
         for c in r.get("checks", []):
             if c["sensor"] == s["name"]:
-                print(f"  warning: {c['message']}")
+                print(f"  {c.get('severity', 'warning')}: {c['message']}")
         for a in (x for x in r["axes"] if x["sensor_id"] == s["sensor_id"]):
             u = a["unit"]
             mark = _mark(r, a)

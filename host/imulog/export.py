@@ -349,7 +349,8 @@ def imu_model(doc: dict[str, Any], *, inflate: float = 1.0, fallback_k: str | No
                               "and an accelerometer")
         sensors[kind] = (_sensor(kind, got[0][0], got[0][1], doc, inflate, fallback_k)
                          if got else None)
-    checks = tuple(str(c.get("message", c)) if isinstance(c, dict) else str(c)
+    checks = tuple((f"note: {c.get('message', c)}" if c.get("severity") == "note"
+                    else str(c.get("message", c))) if isinstance(c, dict) else str(c)
                    for c in doc.get("checks", []) or [])
     per_axis = tuple(w for s in sensors.values() if s is not None
                      for w in (f"{s.kind} {s.label} {w}" for w in s.warnings))

@@ -412,8 +412,11 @@ def _warnings(an: dict[str, Any]) -> str:
         checks = an.get("checks") or []
         out.append("<h3>Validity checks</h3>\n")
         if checks:
-            out.append(_table(("check", "sensor", "axis", "from [s]", "to [s]", "message"), (
-                f'<tr class="check warn">{_td(c.get("check"))}{_td(c.get("sensor"))}'
+            out.append(_table(("check", "kind", "sensor", "axis", "from [s]", "to [s]",
+                               "message"), (
+                f'<tr class="check {"note" if c.get("severity") == "note" else "warn"}">'
+                f'{_td(c.get("check"))}{_td(c.get("severity", "warning"))}'
+                f'{_td(c.get("sensor"))}'
                 f'{_td(c.get("axis") or "–")}{_td(fmt_num(c.get("t_start_s"), 7), True)}'
                 f'{_td(fmt_num(c.get("t_end_s"), 7), True)}{_td(c.get("message"))}</tr>'
                 for c in checks), "checks"))

@@ -117,6 +117,10 @@ class Check:
         The limit ``value`` crossed.
     message : str
         One line a user can act on.
+    severity : str
+        ``"warning"``: the run (or this axis) is not what the analysis assumes, its numbers are
+        marked and ``analyze --strict`` fails; ``"note"``: what the record cannot answer (the
+        numbers given are right; e.g. ``record_length``), shown but never failing.
     """
 
     check: str
@@ -128,6 +132,12 @@ class Check:
     unit: str
     threshold: float
     message: str
+    severity: str = "warning"
+
+    @property
+    def is_warning(self) -> bool:
+        """True for a warning (not a note)."""
+        return self.severity == "warning"
 
     def as_dict(self) -> dict[str, Any]:
         """The JSON form (docs/cli.md, ``analyze``: ``checks[]``)."""
@@ -687,7 +697,12 @@ def check_stuck(series: Series, alpha: float = ALPHA) -> list[Check]:
 def check_record_length(series: Series, analyses: Sequence[AxisAnalysis]) -> list[Check]:
     """Record too short for a term: the noise-term fit found a rising term (K, R) more than
     1σ from 0 but short of selection, and the record length at which a term of its best-fit
-    size would be selected (:func:`imulog.noise.fit_noise`, ``Term.needed_s``)."""
+    size would be selected (:func:`imulog.noise.fit_noise`, ``Term.needed_s``).
+
+    A *note* (``severity="note"``), not a warning: it says what the record cannot answer, the
+    term is already "not identified" with its reason, and the numbers given are right. A 1σ
+    hint fires on many clean short records, so as a warning it would fail ``--strict`` at
+    random on runs that are as good as any other."""
     out = []
     for a in analyses:
         if a.fit is None:
@@ -702,7 +717,7 @@ def check_record_length(series: Series, analyses: Sequence[AxisAnalysis]) -> lis
                 f"{_who(series, a.adev.name)}: the {_dur(series.record_s)} record is too short "
                 f"to identify {name}: about {_dur(need)} would be needed (a term of its "
                 "best-fit size would then pass the selection; from the EDF of a longer record); "
-                f"record longer, or treat {name} as unknown"))
+                f"record longer, or treat {name} as unknown", severity="note"))
     return out
 
 

@@ -208,6 +208,7 @@ def test_record_length_reports_the_needed_length_from_the_fit():
     checks = V.check_record_length(s, [_fake_analysis("x", {"K": 3.6e4}),
                                        _fake_analysis("y", {})])
     (c,) = checks
+    assert c.severity == "note" and not c.is_warning
     assert (c.check, c.axis, c.value, c.threshold, c.unit) == ("record_length", "x", DUR,
                                                                3.6e4, "s")
     assert "10 h" in c.message and "K" in c.message
@@ -248,7 +249,8 @@ def test_check_recording_runs_every_check_and_marks_what_it_concerns():
     assert {c.check for c in checks} <= set(V.CHECKS)
     c = next(c for c in checks if c.check == "motion")
     assert set(c.as_dict()) == {"check", "sensor", "axis", "t_start_s", "t_end_s", "value",
-                                "unit", "threshold", "message"}
+                                "unit", "threshold", "message", "severity"}
+    assert c.severity == "warning" and c.is_warning
     assert c.concerns("gyro", "y") and not c.concerns("gyro", "x")
     assert not c.concerns("accel", "y")
 
