@@ -52,7 +52,13 @@ def test_three_hours_at_800_hz_in_minutes(tmp_path: Path) -> None:
 
     out, truth_path = tmp_path / "3h.imlog", tmp_path / "truth.json"
     t0 = time.monotonic()
-    _vrecord(out, "--rate", "800", "--duration", "10800", truth=truth_path, timeout=300)
+    # --fsync-interval 60: in virtual time a second passes in ~2 ms of real time, so the
+    # default 1 s fsync asks the disk for ~450 fsyncs per real second; on a machine busy with
+    # other I/O the writer thread then falls behind the 16 MiB queue and the daemon counts
+    # WRITER_BACKLOG gaps (correctly: storage did not keep up). This test is about the
+    # accounting of 3 h at 800 Hz, not about the disk.
+    _vrecord(out, "--rate", "800", "--duration", "10800", "--fsync-interval", "60",
+             truth=truth_path, timeout=300)
     wall = time.monotonic() - t0
     print(f"3 h virtual at 800 Hz: {wall:.1f} s wall")
     doc = imulog_json("info", out)
