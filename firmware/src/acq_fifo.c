@@ -8,6 +8,7 @@
 #include <string.h>
 
 #include "acq_recover.h"
+#include "dither.h"
 #include "timeutil.h"
 #include "tsfit.h"
 
@@ -32,7 +33,6 @@
 /* A FIFO is late when it holds more than its watermark plus this many samples: a drain on time
  * finds W, W + 1 (the sample the previous burst left) or, with the dither, W + 2. */
 #define FIFO_LATE_MARGIN 2
-#define FIFO_GOLDEN 0.6180339887498949
 
 struct pend {
 	int64_t k;          /* run index */
@@ -199,8 +199,7 @@ static void schedule(struct fifo_sensor *fs, int64_t now)
 		fs->next_base_ns = now + fs->drain_ns; /* after a stall: no burst of late drains */
 	/* Dither the deadline over one sample period (golden-ratio sequence), so the drains meet the
 	 * chip's samples at every phase and the brackets average to their middle. */
-	fs->next_drain_ns = fs->next_base_ns +
-			    llround((fmod((double)fs->drain_no * FIFO_GOLDEN, 1.0) - 0.5) * fs->period_ns);
+	fs->next_drain_ns = fs->next_base_ns + dither_offset_ns(fs->drain_no, fs->period_ns);
 }
 
 /* Samples present now, as the model predicts. */
