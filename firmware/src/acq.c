@@ -66,11 +66,11 @@ void acq_describe(enum acq_mode mode, double rate_hz, unsigned int fifo_watermar
 	switch (mode) {
 	case ACQ_MODE_TIMER:
 		/* the stamp is the middle of the read that found the sample, which the chip produced
-		 * at most one poll period (half a sample period) before the read began */
+		 * at most one (dithered) poll interval before the read began */
 		d->acq_mode = REC_ACQ_TIMER;
 		d->poll_period_ns = llround(period_ns / 2);
 		/* + the other chip's read and a TEMP read that may come first in the same tick */
-		d->ts_error_bound_ns = d->poll_period_ns + 3 * frame_read_ns;
+		d->ts_error_bound_ns = acq_timer_max_poll_gap_ns(d->poll_period_ns) + 3 * frame_read_ns;
 		break;
 	case ACQ_MODE_DRDY:
 		d->acq_mode = REC_ACQ_DRDY;

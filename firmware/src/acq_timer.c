@@ -12,8 +12,8 @@
 #define TIMER_SUSPECT_PERIODS 8
 
 /* The measured sample rate replaces the nominal ODR in the gap estimates once a stretch without
- * estimated gaps spans this many samples (10 s at 800 Hz: the stamps' ±half-poll error is then
- * < 40 ppm of the span, and shrinks as the stretch grows). */
+ * estimated gaps spans this many samples (10 s at 800 Hz: the two stamps' delays, 0 to one
+ * dithered poll interval each, then differ by < 105 ppm of the span, and less as it grows). */
 #define TIMER_RATE_MIN_SAMPLES 8000
 /* The measured rate is believed only within this fraction of the nominal ODR. */
 #define TIMER_RATE_MAX_ERROR 0.05
@@ -109,6 +109,37 @@ static int timer_frame(struct acq_loop *l, struct timer_sensor *ts, const struct
 	return acct_sample(l->p->rec, &s->a, f->raw, t_ns, flags);
 }
 
+void acq_timer_clock_init(struct acq_timer_clock *c, int64_t start_ns, double rate_hz)
+{
+	/* Poll at twice the ODR: the chip's clock and ours differ, so polling at the ODR itself
+	 * would alias (a sample read twice or skipped every 1/(eps*ODR) s); at 2x every sample is
+	 * seen at least once between two of its successors, and ZYXDR filters the repeats. */
+	c->period_ns = llround((double)NS_PER_SEC / (2.0 * rate_hz));
+	c->base_ns = start_ns;
+	dither_walk_init(&c->dither, ACQ_TIMER_DITHER_SEED, ACQ_TIMER_DITHER_WALK);
+}
+
+int64_t acq_timer_clock_next(struct acq_timer_clock *c)
+{
+	/* Undithered, the polls meet the samples at a phase that moves only at the beat of the two
+	 * clocks (at −35 ppm, one poll period in 18 s at 800 Hz): the host's envelope fit then cannot
+	 * tell that slow sawtooth from a rate error. Dithered over one poll period, the two polls
+	 * of each sample period together sweep all of it within a few dozen polls. */
+	c->base_ns += c->period_ns;
+	return c->base_ns + dither_walk_next_ns(&c->dither, (double)c->period_ns);
+}
+
+void acq_timer_clock_resync(struct acq_timer_clock *c, int64_t now_ns)
+{
+	c->base_ns = now_ns;
+}
+
+int64_t acq_timer_max_poll_gap_ns(int64_t period_ns)
+{
+	return period_ns + (int64_t)ceil(dither_walk_max_rise(ACQ_TIMER_DITHER_WALK) *
+					 (double)period_ns) + 2;
+}
+
 static int read_frame_op(struct acq_sensor *s, void *arg)
 {
 	return s->chip->drv->ops->read_frame(chip_state(s->chip), arg);
@@ -163,11 +194,8 @@ static int poll_sensor(struct acq_loop *l, struct timer_sensor *ts, int64_t now)
 
 int acq_timer_run(const struct acq_params *p, struct acq_outcome *out)
 {
-	/* Poll at twice the ODR: the chip's clock and ours differ, so polling at the ODR itself
-	 * would alias (a sample read twice or skipped every 1/(eps*ODR) s); at 2x every sample is
-	 * seen at least once between two of its successors, and ZYXDR filters the repeats. */
-	const int64_t period = llround((double)NS_PER_SEC / (2.0 * p->rate_hz));
 	struct timer_sensor ts[ACQ_MAX_SENSORS];
+	struct acq_timer_clock clock;
 	struct acq_loop l;
 	int64_t next, now;
 	char text[48];
@@ -187,13 +215,13 @@ int acq_timer_run(const struct acq_params *p, struct acq_outcome *out)
 		 2.0 * p->rate_hz);
 	err = acq_begin(&l, p, out, text);
 
-	next = l.start_ns;
+	acq_timer_clock_init(&clock, l.start_ns, p->rate_hz);
 	while (!err && !l.stop) {
-		next += period;
+		next = acq_timer_clock_next(&clock);
 		(void)time_sleep_until_mono(next); /* only EINVAL possible, deadline is valid */
 		now = time_mono_ns();
-		if (now - next > ACQ_TIMER_RESYNC_PERIODS * period)
-			next = now; /* host stall: resume from now instead of a burst of late ticks */
+		if (now - next > ACQ_TIMER_RESYNC_PERIODS * clock.period_ns)
+			acq_timer_clock_resync(&clock, now); /* host stall: no burst of late ticks */
 
 		for (unsigned int i = 0; i < p->n_sensors && !err; i++)
 			err = poll_sensor(&l, &ts[i], now);

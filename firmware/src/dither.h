@@ -25,4 +25,28 @@
 /* Offset of the n-th deadline, ns: round((frac(n·g) − ½)·width_ns), in [−width/2, width/2]. */
 int64_t dither_offset_ns(uint64_t n, double width_ns);
 
+/* The same sequence with a seeded random walk of its phase: the n-th offset is
+ * round((frac(n·g + w_n) − ½)·width), w_0 = 0, w_{n+1} = w_n + step·(r_n − ½), r_n uniform in
+ * [0, 1) from a xorshift64* generator (Marsaglia 2003; Vigna 2016) seeded by the caller.
+ * A plain rotation can lock onto a chip's clock: when the deadlines' beat against the chip's
+ * samples is close to a multiple of g (chips 0.79 % slow, 1.84 % fast or 4.6 % slow polled at
+ * 2 × ODR), the phases stay on a lattice and leave holes for minutes. The walk breaks any such
+ * lattice within a few dozen deadlines; consecutive offsets differ by +[g − step/2, g + step/2)
+ * or −(1 − g ± step/2) of the window. All state is in the struct: the same seed gives the same
+ * offsets. */
+struct dither_walk {
+	uint64_t rng;  /* xorshift64* state, never 0 */
+	uint64_t n;    /* offsets drawn */
+	double phase;  /* w_n mod 1 */
+	double step;   /* width of the walk's steps, fraction of the window */
+};
+
+void dither_walk_init(struct dither_walk *d, uint64_t seed, double step);
+
+/* The next offset, ns, in [−width/2, width/2]. */
+int64_t dither_walk_next_ns(struct dither_walk *d, double width_ns);
+
+/* The largest increase from one offset to the next, fraction of the window: g + step/2. */
+double dither_walk_max_rise(double step);
+
 #endif

@@ -441,17 +441,18 @@ static void test_describe(void **state)
 	struct rec_sensor d;
 
 	(void)state;
-	/* Timer: poll at 2 x ODR; bound: one poll period + three 7-byte reads. */
+	/* Timer: poll at 2 x ODR; bound: the longest dithered poll interval (1 + g + 0.05 poll
+	 * periods, + 2 ns of rounding) + three 7-byte reads. */
 	memset(&d, 0xAA, sizeof(d));
 	acq_describe(ACQ_MODE_TIMER, 200, 0, false, 300000, &d);
 	assert_int_equal(d.acq_mode, REC_ACQ_TIMER);
 	assert_int_equal(d.poll_period_ns, 2500000);
-	assert_int_equal(d.ts_error_bound_ns, 2500000 + 3 * 300000);
+	assert_int_equal(d.ts_error_bound_ns, 2500000 + 1670085 + 2 + 3 * 300000);
 	assert_int_equal(d.fifo_watermark, 0);
 	assert_false(d.int_wired);
 	acq_describe(ACQ_MODE_TIMER, 800, 0, true, 250000, &d);
 	assert_int_equal(d.poll_period_ns, 625000);
-	assert_int_equal(d.ts_error_bound_ns, 625000 + 750000);
+	assert_int_equal(d.ts_error_bound_ns, 625000 + 417522 + 2 + 750000);
 	assert_true(d.int_wired);
 	/* Data-ready: stamped with the edge; the stated interrupt latency. */
 	acq_describe(ACQ_MODE_DRDY, 400, 0, true, 300000, &d);

@@ -1,4 +1,4 @@
-/* test_dither.c - the deadline dither (dither.h): window, steps, phase coverage. */
+/* test_dither.c - the deadline dither (dither.h): window, steps, coverage, the seeded walk. */
 #include <setjmp.h>
 #include <stdarg.h>
 #include <stddef.h>
@@ -78,12 +78,82 @@ static void test_offsets_cover_the_window(void **state)
 	}
 }
 
+/* Without a walk the walking sequence is the plain one, offset for offset. */
+static void test_walk_of_step_zero_is_the_plain_sequence(void **state)
+{
+	struct dither_walk d;
+
+	(void)state;
+	dither_walk_init(&d, 12345, 0.0);
+	for (uint64_t n = 0; n < 50000; n++)
+		assert_int_equal(dither_walk_next_ns(&d, 625000.0), dither_offset_ns(n, 625000.0));
+}
+
+/* In the window; consecutive offsets step by g ± step/2 or g − 1 ± step/2 of it; the largest
+ * rise is dither_walk_max_rise (and it is reached). */
+static void test_walk_stays_in_the_window_and_steps_by_g_and_the_walk(void **state)
+{
+	const double width = 625000.0, step = 0.1;
+	const double rise = dither_walk_max_rise(step) * width;
+	struct dither_walk d;
+	int64_t prev, off, diff, max_diff = 0;
+
+	(void)state;
+	assert_true(dither_walk_max_rise(step) == DITHER_GOLDEN + 0.05);
+	dither_walk_init(&d, 7, step);
+	prev = dither_walk_next_ns(&d, width);
+	for (int i = 0; i < 200000; i++) {
+		off = dither_walk_next_ns(&d, width);
+		assert_true(2 * off >= -(int64_t)width - 1 && 2 * off <= (int64_t)width + 1);
+		diff = off - prev;
+		if (diff > 0)
+			assert_true(diff >= (DITHER_GOLDEN - step / 2) * width - 1 && diff <= rise + 1);
+		else
+			assert_true(diff >= (DITHER_GOLDEN - 1 - step / 2) * width - 1 &&
+				    diff <= (DITHER_GOLDEN - 1 + step / 2) * width + 1);
+		if (diff > max_diff)
+			max_diff = diff;
+		prev = off;
+	}
+	assert_true(max_diff > rise - 0.001 * width);
+}
+
+/* The walk is the caller's state only: the same seed, the same offsets; another seed, others. */
+static void test_walk_is_determined_by_its_seed(void **state)
+{
+	struct dither_walk a, b, c;
+	unsigned int differ = 0;
+
+	(void)state;
+	dither_walk_init(&a, 42, 0.1);
+	dither_walk_init(&b, 42, 0.1);
+	dither_walk_init(&c, 43, 0.1);
+	for (int i = 0; i < 10000; i++) {
+		int64_t x = dither_walk_next_ns(&a, 1e6);
+
+		assert_int_equal(x, dither_walk_next_ns(&b, 1e6));
+		differ += x != dither_walk_next_ns(&c, 1e6);
+	}
+	assert_true(differ > 9000);
+	/* seed 0 (which xorshift cannot use) is a valid stream too */
+	dither_walk_init(&a, 0, 0.1);
+	assert_true(a.rng != 0);
+	for (int i = 0; i < 1000; i++) {
+		int64_t x = dither_walk_next_ns(&a, 1e6);
+
+		assert_true(x >= -500000 && x <= 500000);
+	}
+}
+
 int main(void)
 {
 	const struct CMUnitTest tests[] = {
 		cmocka_unit_test(test_offsets_stay_in_their_window),
 		cmocka_unit_test(test_consecutive_offsets_step_by_g),
 		cmocka_unit_test(test_offsets_cover_the_window),
+		cmocka_unit_test(test_walk_of_step_zero_is_the_plain_sequence),
+		cmocka_unit_test(test_walk_stays_in_the_window_and_steps_by_g_and_the_walk),
+		cmocka_unit_test(test_walk_is_determined_by_its_seed),
 	};
 	return cmocka_run_group_tests(tests, NULL, NULL);
 }
