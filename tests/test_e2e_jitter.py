@@ -2,8 +2,9 @@
 
 The unmodified imulogd records for 60 s at 800 Hz under ``imusim --virtual-time`` while the
 scenario injects host stalls (deterministic: virtual time jumps by each stall). In timer mode
-(``--mode timer``: polls at 2 x ODR, stamps at the read) the record has OVERWRITE GAPs whose
-counts the daemon only estimates, and late stamps: the host's lower-envelope fit bridges them.
+(``--mode timer``: dithered polls at 2 x ODR, stamps at the read) the record has OVERWRITE GAPs
+whose counts the daemon only estimates, and late stamps: the host's lower-envelope fit bridges
+them.
 In FIFO mode (the default; drained on a timer, or on the watermark edge with an INT line) the
 stamps are reconstructed, and the host measures the rate from the DRAIN records' reads instead
 (docs/analysis.md §1). The truth file gives each chip's true period and the true instant of
@@ -67,19 +68,15 @@ def _true_ppm(truth: dict, chip: str) -> float:
 
 
 @pytest.mark.usefixtures("firmware")
-@pytest.mark.parametrize(("seed", "ppm"), [
-    (1, (2000, -1000)), (2, (150, -4200)),
-    pytest.param(3, (-35, 60), marks=pytest.mark.xfail(strict=True, reason=(
-        "timer mode, slow beat (-35 ppm): the polls meet the samples at nearly one phase all "
-        "record long, only the stalls' resynchronisations bring others, and the bound (8 ppm) "
-        "leaves 3 of 30 gaps too ambiguous to bridge (4 segments); keeping the poll phase "
-        "across stalls widens the bound instead (23 ppm): dithered polls are the fix")))])
+@pytest.mark.parametrize(("seed", "ppm"), [(1, (2000, -1000)), (2, (150, -4200)), (3, (-35, 60))])
 def test_the_bound_covers_the_truth_and_is_within_one_ppm_where_the_beat_allows(
         tmp_path: Path, seed: int, ppm: tuple[int, int]) -> None:
-    """The bound always covers the true clock error. It is <= 1 ppm when the 2 x ODR polls beat
-    against the chip's clock at least 8 times in the record (|error| >~ 70 ppm in 60 s at
-    800 Hz); a slower beat (-35, +60 ppm) leaves only the stall reads to show the lowest delay,
-    and the bound is under 10 ppm."""
+    """The bound always covers the true clock error, and every gap is bridged (one segment).
+    It is <= 1 ppm when the 2 x ODR polls beat against the chip's clock at least 8 times in the
+    record (|error| >~ 70 ppm in 60 s at 800 Hz); with a slower beat (-35, +60 ppm) the
+    dithered polls still meet the samples at every phase, but only the envelope's band (one
+    period) bounds the slope, and the bound is under 10 ppm (about 3 ppm; 8 ppm and 4 segments
+    before the polls were dithered, docs/imulogd.md "Timer-polling mode")."""
     scenario = (f"[gyro]\nodr_error_ppm = {ppm[0]}\n[accel]\nodr_error_ppm = {ppm[1]}\n"
                 + _stalls(seed))
     path, truth = _record(tmp_path, scenario, seed)
