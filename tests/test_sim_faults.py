@@ -83,16 +83,19 @@ def _summary(stderr: str, chip: str) -> dict[str, int]:
 
 
 def test_nack_burst(faulty) -> None:
-    f = faulty("[fault]\ntype = nack\nchip = gyro\nat = 2\nduration = 0.1\n")
+    """A 90 ms NACK burst: shorter than the 100 ms of failures after which the daemon takes a
+    chip as lost and only re-probes it (docs/imulogd.md "Loss accounting and recovery"; with
+    dithered polls a 100 ms burst can span that long between two good reads)."""
+    f = faulty("[fault]\ntype = nack\nchip = gyro\nat = 2\nduration = 0.09\n")
     truth = _one_fault(f, "gyro", "nack")
-    assert truth["t_end_ns"] - truth["t_start_ns"] == 100_000_000
+    assert truth["t_end_ns"] - truth["t_start_ns"] == 90_000_000
     rec = f.rec()
     ev = _events(rec, 0, "READ_ERROR")
     assert 1 <= len(ev) <= 10 and all("EREMOTEIO" in e.text for e in ev)
     assert all(truth["t_start_ns"] <= e.t_mono_ns <= truth["t_end_ns"] for e in ev)
     gaps = rec.gaps(0)
     assert len(gaps) == 1 and gaps["reason"][0] == GAP_READ_ERROR
-    assert abs(int(gaps["count"][0]) - 0.1 * _odr(0)) <= 1
+    assert abs(int(gaps["count"][0]) - 0.09 * _odr(0)) <= 1
     assert gaps["t_start_ns"][0] <= truth["t_start_ns"] and gaps["t_end_ns"][0] >= truth["t_end_ns"]
     assert len(rec.gaps(1)) == 0 and not _events(rec, 1, "READ_ERROR")  # the accel is fine
     # every NACKed transfer is one failed read the daemon counted
@@ -209,21 +212,29 @@ def test_stuck_data(faulty) -> None:
     assert len(f.rec().gaps(0)) == 0
 
 
-def test_slow_transfers_shift_timestamps(faulty) -> None:
+def test_slow_transfers_shift_timestamps(faulty, tmp_path: Path) -> None:
     """Each gyro transfer takes 1 ms more: the gyro's midpoint timestamp moves by 0.5 ms, the
-    accel (read after it in the same tick) by 1 ms; nothing is lost at 200 Hz."""
+    accel (read after it in the same tick) by 1 ms; nothing is lost at 200 Hz. Measured against
+    the same run without the fault: in virtual time, with the poll deadlines' fixed dither
+    seed, its polls are at the same instants (docs/imulogd.md "Timer-polling mode")."""
+    ref = faulty("")
+    (tmp_path / "rec.imlog").rename(tmp_path / "ref.imlog")
+    ref = Faulty(ref.proc, tmp_path / "ref.imlog", ref.faults).rec()
     f = faulty("[fault]\ntype = slow\nchip = gyro\nat = 2\nduration = 1\ndelay_ms = 1\n")
     truth = _one_fault(f, "gyro", "slow")
     rec = f.rec()
-    start = next(e.t_mono_ns for e in rec.events() if e.name == "START")
-    tick = int(1e9 / (2 * RATE))
     for sensor, shift in ((0, 500_000), (1, 1_000_000)):
-        t = rec.samples(sensor).t_ns.astype(np.int64)
-        phase = (t - start) % tick
-        before = t < truth["t_start_ns"] - 10**7
-        inside = (t > truth["t_start_ns"] + 10**7) & (t < truth["t_end_ns"] - 10**7)
-        assert np.median(phase[inside]) - np.median(phase[before]) == shift
-        assert len(rec.gaps(sensor)) == 0
+        s, r = rec.samples(sensor), ref.samples(sensor)
+        assert len(rec.gaps(sensor)) == 0 and np.array_equal(s.seq, r.seq)
+        moved = s.t_ns.astype(np.int64) - r.t_ns.astype(np.int64)
+        before = s.t_ns < truth["t_start_ns"]
+        inside = (s.t_ns > truth["t_start_ns"] + 10**7) & (s.t_ns < truth["t_end_ns"] - 10**7)
+        assert np.all(moved[before] == 0)
+        # most samples are read at the same poll as without the fault; the rest come from a
+        # tick made late by the slow one, or (accel) were produced during the added 1 ms and
+        # read a poll earlier
+        values, counts = np.unique(moved[inside], return_counts=True)
+        assert values[np.argmax(counts)] == shift and counts.max() > 0.5 * inside.sum()
 
 
 def test_host_stall(faulty) -> None:
