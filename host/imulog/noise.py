@@ -37,6 +37,12 @@ Method (:func:`fit_noise`):
    without it. Otherwise "not supported by the data"
    with the deviance gain. A one-sided 95 % upper limit (Wald, at the c ≥ 0 boundary) is
    given as ``upper95``.
+7. **A hump is not flicker.** Without the Gauss–Markov candidates (``gauss_markov=False``) the
+   top of a first-order Markov hump reads as a flicker floor, and B would come out with a tight
+   interval although the record holds no flicker at all. So when B is selected, the selected
+   model with a Gauss–Markov term in B's place (T_c on the same 24-point grid; one parameter
+   more) is fitted too; if its criterion is lower — if ``gauss_markov=True`` would prefer the
+   hump — B is "not identified" with that reason (its ``upper95`` is B's 95 % profile bound).
 
 References
 ----------
@@ -135,7 +141,8 @@ class Term:
         data). None when not identified.
     identified : bool
         True when the term is in the selected model and its 68 % interval excludes 0 and is
-        bounded.
+        bounded (B: and a Gauss–Markov hump in its place does not fit better; module
+        docstring, step 7).
     reason : str
         Why the term is (not) identified, in words.
     unit_power : float or None
@@ -625,6 +632,20 @@ def fit_noise(tau_s: np.ndarray, avar: np.ndarray, edf: np.ndarray, *, n_samples
         coef["GM"] = float(cbest[p5])
         coef["Tc"] = best_tc
 
+    # B against a Gauss–Markov hump: without the Gauss–Markov candidates a hump's top reads as
+    # a flicker floor with a tight interval; B is reported only when the fit with them
+    # (gauss_markov=True) would also keep B rather than a hump in its place.
+    hump = _hump_instead_of_b(sel_key, cols, Fb, ahat, wnu, tau, pen) if not gauss_markov \
+        else None
+    if hump is not None and hump[0] < float(bic_v[best]) and result_terms["B"].identified:
+        t = result_terms["B"]
+        result_terms["B"] = Term(
+            "B", None, None, None, False,
+            f"a Gauss–Markov bias (correlation time ≈ {_fmt_len(hump[1])}) fits the curve better "
+            f"than flicker (selection criterion {hump[0] - float(bic_v[best]):+.3g} with it "
+            "instead of B): the floor is a hump, not bias instability; analyse with "
+            "--gauss-markov", UNIT_POWER["B"], upper95=t.ci95[1] if t.ci95 else None)
+
     # Reasons for the terms not selected: fit each with the selected model, then the one-sided
     # 95 % upper limits in one batch.
     absent = [j for j in range(p5) if not mbest[j]]
@@ -700,6 +721,24 @@ def fit_noise(tau_s: np.ndarray, avar: np.ndarray, edf: np.ndarray, *, n_samples
     return NoiseFit(terms=result_terms, gm=gm_terms, coef=coef_out,
                     selected=tuple(k for k in sel_key), deviance=dmin, n_eff=n_eff,
                     bic=bic_table, warnings=tuple(warnings))
+
+
+def _hump_instead_of_b(sel_key, cols, Fb, ahat, wnu, tau, pen):
+    """(criterion, T_c) of the selected model with a Gauss–Markov term (σ_GM and T_c: one more
+    parameter) in place of B, T_c the best of the 24-point grid :func:`fit_noise` searches
+    ([τ_min/2, 2 τ_max]); None when B is not selected."""
+    if "B" not in sel_key:
+        return None
+    keep = np.array([c in sel_key and c != "B" for c in cols] + [True], dtype=bool)
+    tcs = np.exp(np.linspace(math.log(tau[0] / 2.0), math.log(2.0 * tau[-1]), 24))
+    F = np.empty((tcs.size, tau.size, len(cols) + 1))
+    F[:, :, :-1] = Fb
+    F[:, :, -1] = gm_avar(tau[None, :], 1.0, tcs[:, None])
+    mask = np.broadcast_to(keep, (tcs.size, keep.size))
+    _, dev, mfin = _fit_batch(F, ahat, wnu, mask)
+    dev = np.where(np.all(mfin == mask, axis=1), dev, np.inf)
+    i = int(np.argmin(dev))
+    return float(dev[i]) + (len(sel_key) + 1) * pen, float(tcs[i])
 
 
 def _tc_profile(Fb, ahat, wnu, mask, tc, dmin, tau):
