@@ -211,6 +211,16 @@ MIN_ID_POINTS = 100
 MAX_ID_POINTS = 1 << 14
 
 
+#: Smallest white noise of one sample, in counts, at which integer samples are treated as the
+#: sensor's noise plus rounding. Rounding x + u (x normal of σ counts, u the bias' place between
+#: two counts) adds a variance of 1/12 count² within 0.3 % for every u once σ ≥ 0.6 (the
+#: rounded output's σ ≥ 0.66; Sheppard's correction, the error's dependence on u falls as
+#: exp(−2π²σ²)); below about 0.5 counts the output's variance depends on u by up to a factor 2
+#: (σ = 0.3: from 0.31 to 0.50 counts), so a white level read from it is the quantiser's, not
+#: the sensor's.
+MIN_NOISE_COUNTS = 0.6
+
+
 def _edf(alpha: np.ndarray, m: np.ndarray, prun: np.ndarray) -> np.ndarray:
     if prun.shape[0] == 1:
         return np.asarray(ci.edf_greenhall(alpha, m, int(prun[0, 1] - prun[0, 0])),
@@ -250,6 +260,14 @@ def _axis(series: Series, k: int, theta: np.ndarray, mean: float, m: np.ndarray,
     notes = []
     if np.all(res.adev == 0):
         notes.append(f"axis {name} is constant (below one count): its ADEV is exactly 0")
+    elif (np.issubdtype(series.values.dtype, np.integer) and series.input_type == "rate"
+          and res.m.size and res.m[0] == 1 and res.adev[0] < MIN_NOISE_COUNTS):
+        # (the ADEV at τ0 is in stored units, counts, here: the white noise of one sample)
+        notes.append(
+            f"axis {name}: the noise of one sample is {res.adev[0]:.2g} counts, below "
+            f"{MIN_NOISE_COUNTS:g}: the output is rounded noise whose level depends on where "
+            "the bias falls between two counts; N (and the short-τ ADEV) describe the rounded "
+            "output, not the sensor: use a finer range or a faster rate")
     ad = AxisAdev(name=name, unit=series.unit, tau_s=res.tau_s, m=res.m,
                   adev=res.adev * abs(float(series.scale[k])), n_terms=res.n_terms,
                   alpha=np.asarray(ident.alpha), alpha_direct=np.asarray(ident.direct),

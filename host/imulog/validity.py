@@ -430,14 +430,44 @@ class BlockMeans:
 MAX_SIGMA_PAIRS = 1 << 16
 
 
-def _white_sigma(bm: np.ndarray, g: WindowGrid) -> float:
-    """White-noise σ of one block mean: robust spread of differences of adjacent blocks / √2."""
+def _white_sigma(bm: np.ndarray, g: WindowGrid, quantum: float = 0.0) -> float:
+    """White-noise σ of one block mean: robust spread of differences of adjacent blocks / √2.
+
+    ``quantum`` (U): the step of the block means when the samples are integer counts (one
+    count · |scale| / block). Their differences are then multiples of it and, with a noise of a
+    few counts, the plain median of |d| lands on one of a few values: it was off by −29 % at
+    0.8 counts of noise per sample, −10 % at 2 and +6 % at 4 (100 Hz, 3-sample blocks), and the
+    motion check raised false alarms on half of such clean records. The median is then read
+    as that of grouped data (each multiple k·q standing for [(k − ½)q, (k + ½)q), interpolated
+    linearly inside the group that holds it): within 3 % from 0.8 counts up, 7 % at 0.5 and
+    10 % at 0.3 (6 seeds × 3 axes, regimes/test_quantisation.py)."""
     d = np.abs(np.diff(bm)[g.pair_ok])
     if d.size == 0:
         return 0.0
     d = d[:: max(1, d.size // MAX_SIGMA_PAIRS)]
     h = d.size // 2
-    return MAD_SIGMA * float(np.partition(d, h)[h]) / math.sqrt(2.0)
+    med = float(np.partition(d, h)[h])
+    if quantum > 0 and med < GROUPED_MEDIAN_STEPS * quantum:
+        med = _grouped_median(d, quantum)
+    return MAD_SIGMA * med / math.sqrt(2.0)
+
+
+#: Below this many quanta the median of |d| is read as that of grouped data (_white_sigma).
+GROUPED_MEDIAN_STEPS = 32
+
+
+def _grouped_median(d: np.ndarray, q: float) -> float:
+    """Median of values ``d`` ≥ 0 that are multiples of ``q``, as grouped data: group k covers
+    [(k − ½)q, (k + ½)q) (group 0: [0, ½q)) and the median is interpolated linearly inside
+    its group."""
+    k = np.minimum(np.rint(d / q).astype(np.int64), 4 * GROUPED_MEDIAN_STEPS)
+    counts = np.bincount(k)
+    cum = np.cumsum(counts)
+    half = 0.5 * d.size
+    j = int(np.searchsorted(cum, half))
+    below = float(cum[j] - counts[j])
+    lo, width = (0.0, 0.5 * q) if j == 0 else ((j - 0.5) * q, q)
+    return lo + (half - below) / float(counts[j]) * width
 
 
 def _times(series: Series, idx: np.ndarray) -> np.ndarray:
@@ -496,7 +526,9 @@ class WindowMeans:
                 bm = blocks.means[k]
             else:
                 bm = _block_means(series, k, g) if g.n_blocks else np.empty(0)
-            self.sigma[k] = _white_sigma(bm, g) / math.sqrt(g.per_window)
+            quantum = (abs(float(series.scale[k])) / g.block
+                       if np.issubdtype(series.values.dtype, np.integer) else 0.0)
+            self.sigma[k] = _white_sigma(bm, g, quantum) / math.sqrt(g.per_window)
             self.means.append(bm[: nw * g.per_window].reshape(nw, g.per_window)
                               .mean(axis=1)[self.index])
         self.t0 = _times(series, self.index * g.window)

@@ -4,8 +4,9 @@ float32 keeps 24 bits: at a bias of 10⁴ σ one unit in the last place is 2⁻�
 so the stored samples themselves carry a rounding noise of ≈ 3.4e-4 σ (uniform, ulp/√12),
 which changes the AVAR at τ0 by ≈ 1e-7 relative. What must not happen is a loss in the
 estimator: a float32 running sum of the samples (the phase) would lose the noise entirely after
-≈ 10⁴ samples. The project's phase removes the mean first (compensated float64 mean; x − mean is then exact
-by Sterbenz' lemma) and sums in float64 blocks carried by TwoSum (:func:`imulog.allan.phase`).
+≈ 10⁴ samples. The project's phase removes the mean first (compensated float64 mean; x − mean
+is then exact by Sterbenz' lemma) and sums in float64 blocks carried by TwoSum
+(:func:`imulog.allan.phase`).
 
 Stated tolerance: the OADEV estimate is a seminorm of the samples (the root mean square of a
 linear map), so |σ̂(x₃₂) − σ̂(x₆₄)| ≤ σ̂(x₃₂ − x₆₄), the ADEV of the float32 rounding itself —
