@@ -149,7 +149,8 @@ class Term:
         The unit is U·s^unit_power (None for Tc, which is in s).
     upper95 : float or None
         For a term not selected: one-sided 95 % upper limit when it is added to the selected
-        model, √(ĉ + 1.645 σ_Wald(c)) with c = value² (U·s^unit_power); None otherwise.
+        model, √(ĉ + 1.645 σ_Wald(c)) with c = value² (U·s^unit_power); for a B set aside for a
+        Gauss–Markov hump (module docstring, step 7): its 95 % profile bound; None otherwise.
     needed_s : float or None
         For a rising term (K, R) whose reason is "the record is too short": the record length
         at which a term of its best-fit size would be selected, s; None otherwise.
