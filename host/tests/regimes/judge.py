@@ -96,6 +96,25 @@ def gyro_axes(n: int, rate_hz: float, seed: int, noise: dict[str, Any] | None = 
                             for k in range(3)])
 
 
+def gyro_maker(folder: Path, n: int, rate_hz: float, tag: str, *, seed0: int = 0,
+               noise: dict[str, Any] | None = None,
+               add: Callable[[np.ndarray, int], None] | None = None,
+               **write_kw: Any) -> Callable[[int], Path]:
+    """seed → the path of a recording of :func:`gyro_axes` (seed ``seed0 + seed``), with
+    ``add(x, seed)`` applied to the rad/s samples in place before they become counts."""
+    def make(seed: int) -> Path:
+        x = gyro_axes(n, rate_hz, seed0 + seed, noise)
+        if add is not None:
+            add(x, seed)
+        return write_recording(folder / f"{tag}{seed}.imlog", to_counts(x), rate_hz, **write_kw)
+    return make
+
+
+def chip_truth(rate_hz: float) -> dict[str, float]:
+    """:data:`GYRO_NOISE` with N of the rounded output (:func:`n_out`)."""
+    return {**GYRO_NOISE, "N": n_out(GYRO_NOISE["N"], rate_hz)}
+
+
 def report(path: Path | str, **kw: Any) -> dict[str, Any]:
     """``imulog analyze --json`` of ``path`` (every method: OADEV, fit, checks)."""
     return analyze_report(str(path), **kw)

@@ -20,7 +20,7 @@ from . import judge as J
 RATE = 100.0
 SPAN = int(600 * RATE)
 SEEDS = range(6)
-TRUTH = {**J.GYRO_NOISE, "N": J.n_out(J.GYRO_NOISE["N"], RATE)}
+TRUTH = J.chip_truth(RATE)
 ADEV = J.adev_truth(RATE, **J.GYRO_NOISE)
 
 

@@ -17,17 +17,12 @@ from . import judge as J
 RATE = 10.0
 N_SAMPLES = int(86400 * RATE)
 SEEDS = range(3)
-TRUTH = {**J.GYRO_NOISE, "N": J.n_out(J.GYRO_NOISE["N"], RATE)}
+TRUTH = J.chip_truth(RATE)
 
 
 @pytest.fixture(scope="module")
 def judged(tmp_path_factory):
-    d = tmp_path_factory.mktemp("long")
-
-    def make(seed):
-        x = J.gyro_axes(N_SAMPLES, RATE, 100 + seed)
-        return J.write_recording(d / f"r{seed}.imlog", J.to_counts(x), RATE)
-
+    make = J.gyro_maker(tmp_path_factory.mktemp("long"), N_SAMPLES, RATE, "r", seed0=100)
     return J.judge_seeds(make, SEEDS, TRUTH, J.adev_truth(RATE, **J.GYRO_NOISE))
 
 

@@ -17,18 +17,17 @@ from . import judge as J
 RATE = 100.0
 N_SAMPLES = int(600 * RATE)
 SEEDS = range(6)
-TRUTH = {**J.GYRO_NOISE, "N": J.n_out(J.GYRO_NOISE["N"], RATE)}
+TRUTH = J.chip_truth(RATE)
 
 
 def test_motion_is_named_and_the_still_axis_is_right(tmp_path):
     t = np.arange(N_SAMPLES) / RATE
 
-    def make(seed):
-        x = J.gyro_axes(N_SAMPLES, RATE, seed)
+    def move(x, seed):
         x[:, 2] += 0.3 * J.DEG * np.sin(2 * math.pi * 0.05 * t + seed) * (t >= 300.0)
         x[:, 1] += 1.0 * J.DEG * ((t >= 200.0) & (t < 202.0))
-        return J.write_recording(tmp_path / f"m{seed}.imlog", J.to_counts(x), RATE)
 
+    make = J.gyro_maker(tmp_path, N_SAMPLES, RATE, "m", add=move)
     tally, docs = J.judge_seeds(make, SEEDS, TRUTH)
     tally.check()
     still = J.Tally()

@@ -14,19 +14,18 @@ from . import judge as J
 RATE = 100.0
 N_SAMPLES = int(600 * RATE)
 SEEDS = range(6)
-TRUTH = {**J.GYRO_NOISE, "N": J.n_out(J.GYRO_NOISE["N"], RATE)}
+TRUTH = J.chip_truth(RATE)
 
 
 def test_the_saturated_axis_is_named_and_the_others_are_right(tmp_path):
     t = np.arange(N_SAMPLES) / RATE
     turn = np.where((t >= 100.0) & (t < 120.0), 260.0, 255.5) * J.DEG
 
-    def make(seed):
-        x = J.gyro_axes(N_SAMPLES, RATE, seed)
+    def spin(x, seed):
         x[:, 1] += turn
-        return J.write_recording(tmp_path / f"s{seed}.imlog", J.to_counts(x), RATE)
 
-    tally, docs = J.judge_seeds(make, SEEDS, TRUTH)
+    tally, docs = J.judge_seeds(J.gyro_maker(tmp_path, N_SAMPLES, RATE, "s", add=spin), SEEDS,
+                                TRUTH)
     tally.check()
     others = J.Tally()
     for d in docs:

@@ -31,10 +31,10 @@ def _run(folder, tempco_dps_per_c: tuple[float, float, float]):
     tc = np.asarray(tempco_dps_per_c) * J.DEG
     ramp = np.outer(DELTA_C * t / DUR_S, tc)  # rad/s
 
-    def make(seed):
-        x = J.gyro_axes(N_SAMPLES, RATE, seed) + ramp
-        return J.write_recording(folder / f"t{seed}.imlog", J.to_counts(x), RATE, temps=TEMPS)
+    def warm(x, seed):
+        x += ramp
 
+    make = J.gyro_maker(folder, N_SAMPLES, RATE, "t", add=warm, temps=TEMPS)
     docs = [J.report(make(s)) for s in SEEDS]
     truth_n = J.n_out(J.GYRO_NOISE["N"], RATE)
     tally = J.Tally()

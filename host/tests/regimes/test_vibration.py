@@ -23,7 +23,7 @@ RATE = 100.0
 N_SAMPLES = int(600 * RATE)
 F_HZ = 7.3
 SEEDS = range(6)
-TRUTH = {**J.GYRO_NOISE, "N": J.n_out(J.GYRO_NOISE["N"], RATE)}
+TRUTH = J.chip_truth(RATE)
 
 
 def sine_avar(amplitude: float):
@@ -41,13 +41,12 @@ def test_every_method_within_its_stated_error_or_the_fit_flags_the_curve(tmp_pat
     a = amplitude_dps * J.DEG
     t = np.arange(N_SAMPLES) / RATE
 
-    def make(seed):
-        x = J.gyro_axes(N_SAMPLES, RATE, seed)
+    def shake(x, seed):
         x[:, 0] += a * np.sin(2 * math.pi * F_HZ * t + seed)
-        return J.write_recording(tmp_path / f"v{seed}.imlog", J.to_counts(x), RATE)
 
     truth_x = J.adev_truth(RATE, extra=sine_avar(a), **J.GYRO_NOISE)
-    tally, docs = J.judge_seeds(make, SEEDS, TRUTH)
+    tally, docs = J.judge_seeds(J.gyro_maker(tmp_path, N_SAMPLES, RATE, "v", add=shake), SEEDS,
+                                TRUTH)
     tally.check()
     # the ADEV of the vibrating axis against its own truth (noise + sinusoid)
     adev = J.Tally()
