@@ -437,10 +437,11 @@ def _white_sigma(bm: np.ndarray, g: WindowGrid, quantum: float = 0.0) -> float:
     count · |scale| / block). Their differences are then multiples of it and, with a noise of a
     few counts, the plain median of |d| lands on one of a few values: it was off by −29 % at
     0.8 counts of noise per sample, −10 % at 2 and +6 % at 4 (100 Hz, 3-sample blocks), and the
-    motion check raised false alarms on half of such clean records. The median is then read
-    as that of grouped data (each multiple k·q standing for [(k − ½)q, (k + ½)q), interpolated
-    linearly inside the group that holds it): within 3 % from 0.8 counts up, 7 % at 0.5 and
-    10 % at 0.3 (6 seeds × 3 axes, regimes/test_quantisation.py)."""
+    motion check raised false alarms on 2 of 6 such clean records (3 of 18 axes). The median is
+    then read as that of grouped data (each multiple k·q standing for [(k − ½)q, (k + ½)q),
+    interpolated linearly inside the group that holds it): within 3 % from 0.8 counts up, 7 %
+    at 0.5 and 10 % at 0.3 (6 seeds × 3 axes; host/tests/regimes/test_quantisation.py,
+    docs/methods.md)."""
     d = np.abs(np.diff(bm)[g.pair_ok])
     if d.size == 0:
         return 0.0
