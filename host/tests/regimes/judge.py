@@ -281,7 +281,9 @@ def export_judgement(doc: dict[str, Any], **kw: Any) -> str:
                 assert v.source == "upper95" and kw.get("fallback_k") == "bound"
                 assert v.value == t["upper95"]
     for c in doc["checks"]:
-        assert c["message"] in m.warnings
+        # a note is carried as "note: ..." (docs/cli.md, checks[].severity)
+        note = c.get("severity") == "note"
+        assert (f"note: {c['message']}" if note else c["message"]) in m.warnings
     return "written"
 
 
