@@ -98,6 +98,9 @@ def test_the_bound_covers_the_truth_and_is_within_one_ppm_where_the_beat_allows(
         assert s["rate_segments"] == 1 and s["dropped_by_time"] == lost  # ...recounted exactly
         # so the long intervals with a seq step of 1 are late stamps, not losses
         assert s["time_gaps"] is None and s["late_stamp_episodes"] is not None
+        # a stamp is late only beyond the stated bound (dithered polls come up to ~1.67 poll
+        # periods apart on time): the 30 stalls' reads, a few stamps each, not thousands
+        assert s["late_stamps"] <= 30 * 8, s["late_stamps"]
 
 
 @pytest.mark.usefixtures("firmware")

@@ -96,8 +96,9 @@ class RateFit:
         how many samples the estimated GAP counts missed (negative: counted too many) where
         the time tells (``"envelope"``; 0 for ``"lsq"``).
     late_stamps : int
-        Stamps more than q (+ 1/32) above their segment's lower envelope, i.e. read late
-        (``"envelope"``; 0 for ``"lsq"``).
+        Stamps more than the late threshold above their segment's lower envelope, i.e. read
+        late (``"envelope"``; 0 for ``"lsq"``): q (+ 1/32), or ``late_ns`` of :func:`fit_rate`
+        when given (a daemon whose poll deadlines are dithered states a longer on-time delay).
     """
 
     rate_hz: float
@@ -447,7 +448,8 @@ def _best_fit(y: np.ndarray, k: np.ndarray, cut: np.ndarray, ref: float, q: floa
     return period, bound
 
 
-def _envelope(t: np.ndarray, sq: np.ndarray, q: float) -> RateFit | None:
+def _envelope(t: np.ndarray, sq: np.ndarray, q: float, late_ns: float | None = None
+              ) -> RateFit | None:
     """The ``"envelope"`` fit (see :class:`RateFit`); None when it finds no finite interval."""
     step = np.diff(sq)
     nruns = int(np.count_nonzero(step != 1)) + 1
@@ -524,7 +526,8 @@ def _envelope(t: np.ndarray, sq: np.ndarray, q: float) -> RateFit | None:
         u -= u.min()
     else:
         u -= np.repeat(np.minimum.reduceat(u, starts), stops - starts)
-    keep = u <= q * (1.0 + _MARGIN)  # u: the stamps' height above their segment's envelope
+    # u: the stamps' height above their segment's envelope
+    keep = u <= (q * (1.0 + _MARGIN) if late_ns is None else max(late_ns, q * (1.0 + _MARGIN)))
     late = int(keep.size - keep.sum())
     # least-squares standard error over the longest segment, stamps read on time only
     a = int(np.argmax(stops - starts))
@@ -758,7 +761,8 @@ def fit_rate_brackets(read_ns: np.ndarray, latest: np.ndarray, cut: np.ndarray |
                    segments=int(starts.size))
 
 
-def fit_rate(t_ns: np.ndarray, seq: np.ndarray, timestamp_error_ns: float = 0.0) -> RateFit | None:
+def fit_rate(t_ns: np.ndarray, seq: np.ndarray, timestamp_error_ns: float = 0.0,
+             late_ns: float | None = None) -> RateFit | None:
     """Fit the sample period to timestamps against sequence numbers (see :class:`RateFit`).
 
     Parameters
@@ -773,6 +777,11 @@ def fit_rate(t_ns: np.ndarray, seq: np.ndarray, timestamp_error_ns: float = 0.0)
         the sample's true instant (plus a constant read time). > 0 selects the ``"envelope"``
         fit; 0 (timestamps of unknown structure) the ``"lsq"`` fit, for which it is also the
         floor of δ in the resolution.
+    late_ns : float, optional
+        Height above the lower envelope beyond which a stamp counts as read late
+        (``late_stamps``), ns; default (and floor) 2 · timestamp_error_ns · (1 + 1/32). A
+        recording states its timestamp bound (format.md §1.1, ``ts_error_bound_ns``): with
+        dithered poll deadlines a read on time can come up to that long after its sample.
 
     Returns
     -------
@@ -785,7 +794,7 @@ def fit_rate(t_ns: np.ndarray, seq: np.ndarray, timestamp_error_ns: float = 0.0)
         return None
     sq = np.asarray(seq, dtype=np.int64)
     if timestamp_error_ns > 0:
-        env = _envelope(t, sq, 2.0 * float(timestamp_error_ns))
+        env = _envelope(t, sq, 2.0 * float(timestamp_error_ns), late_ns)
         if env is not None:
             return env
     return _lsq(t, sq, timestamp_error_ns)

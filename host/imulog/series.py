@@ -327,7 +327,9 @@ def measure_rate(rec: Recording, sensor: SensorInfo, t_ns: np.ndarray, seq: np.n
             fit = fit_rate_brackets(read_ns, latest, cut, excess, edges)
             if fit is not None:
                 return fit
-    return fit_rate(t_ns, seq, timestamp_error_ns(sensor, flags))
+    late = (float(sensor.ts_error_bound_ns)
+            if sensor.acq_mode == F.ACQ_TIMER and sensor.ts_error_bound_ns > 0 else None)
+    return fit_rate(t_ns, seq, timestamp_error_ns(sensor, flags), late)
 
 
 def runs_from_seq(seq: np.ndarray) -> np.ndarray:
