@@ -73,15 +73,17 @@ def auto_watermark(rate_hz: int) -> int:
     return min(24, FIFO_DEPTH - math.ceil(RIDE_THROUGH_S * rate_hz - 1e-9) - 3, rate_hz)
 
 
-def transfer_target(rate_hz: int) -> tuple[float, str]:
+def transfer_target(rate_hz: int, recorded: int) -> tuple[float, str]:
     """The steady-state transactions-per-sample target at a rate, and its reason. 1/16 where
     the 30 ms ride-through leaves a watermark of 16 or more; else (800 Hz: W = 5) the
-    ride-through decides and the bound is one burst per W samples per chip plus the 1/s TEMP
-    read (over both chips' samples)."""
+    ride-through decides and the bound is what drains on time cost: one burst per W samples
+    per chip, the 1/s TEMP read, and each chip's first and last drain (which may hold fewer)
+    over the ``recorded`` samples of both chips."""
     w = auto_watermark(rate_hz)
     if w >= 16:
         return FIFO_MAX_TRANSFERS_PER_SAMPLE, "1/16"
-    return 1 / w + 1 / (2 * rate_hz), f"1/{w} + 1/(2·{rate_hz}) (ride-through bound, W = {w})"
+    return (1 / w + 1 / (2 * rate_hz) + 4 / max(recorded, 1),
+            f"1/{w} + TEMP + first/last drains (ride-through bound, W = {w})")
 
 
 @dataclass(frozen=True)
@@ -106,6 +108,7 @@ class Result:
     sim_us_per_sample: list[float] = field(default_factory=list)
     lost_real: list[int] = field(default_factory=list)
     transfers_per_sample: float = float("nan")
+    recorded_virtual: int = 0
     transfers_total_per_sample: float = float("nan")
     lost_virtual: int = 0
     identity_ok: bool = False
@@ -271,6 +274,7 @@ def measure(configs: list[Config], a: argparse.Namespace, work: Path) -> dict[st
         r.transfers_total_per_sample = total / max(recorded, 1)
         r.transfers_per_sample = (steady_transfers(work / f"{tag}.trace", start)
                                   / max(recorded, 1))
+        r.recorded_virtual = recorded
         r.lost_virtual = sum(s.lost for s in m.values())
         r.identity_ok = all(s.identity_ok for s in m.values())
         r.rms_us = max(s.stats.rms_us for s in m.values())
@@ -344,7 +348,13 @@ def report(configs: list[Config], res: dict[str, Result], missing: list[str],
                    "ride-through with zero loss (a 32-sample FIFO holds 40 ms; 30 ms is 24 "
                    "samples, so the watermark is 32 − 24 − 3 = 5): there the ride-through is "
                    "kept and the transaction target is its bound, one burst per 5 samples per "
-                   "chip (docs/imulogd.md \"Acquisition modes\")."), ""]
+                   "chip (docs/imulogd.md \"Acquisition modes\"). The CPU target cannot hold "
+                   "there either: W = 5 makes fifo mode wake ODR/5 = 160 times a second "
+                   "against timer mode's 2 × ODR polls, a ratio of 1/10 for the wake-ups and "
+                   "transfers alone, and the work per sample (stamping, recording) comes on "
+                   "top in both modes. With the INT lines each chip's edge is its own wake-up "
+                   "(twice as many as one timer drain for both): the price of exact stamps."),
+              ""]
     fifo = [c for c in configs if c.mode.mode == "fifo"]
     if not fifo:
         lines.append("- fifo mode: not built, the targets below cannot be checked yet.")
@@ -352,7 +362,7 @@ def report(configs: list[Config], res: dict[str, Result], missing: list[str],
         r = res[c.key]
         timer = res.get(f"timer-{c.rate}-{c.stalls}")
         lost_ok = not r.failures and max(r.lost_real, default=0) == 0 and r.lost_virtual == 0
-        target, why = transfer_target(c.rate)
+        target, why = transfer_target(c.rate, r.recorded_virtual)
         lines.append(f"- {c.key}: ≤ {why} I²C transactions per sample: "
                      f"{r.transfers_per_sample:.4f} "
                      f"{verdict(r.transfers_per_sample <= target)};"
