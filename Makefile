@@ -5,7 +5,8 @@
 #   make demo     record, analyse, show (scripts/demo): from real chips on /dev/i2c-1 if they
 #                 answer (10 min at 200 Hz), else 30 virtual minutes of simulated 800 Hz data
 #                 (imusim --virtual-time); then info, jitter and allan (+ plot)
-#   make bench    benchmarks; results (with the command) written to docs/bench.md
+#   make bench    benchmarks; results (with the command) written to docs/bench.md, figures to
+#                 docs/figures (the speed-accuracy chart: bench/bench_speedacc.py, ≈ 6 min)
 #   make install  imulogd to $(PREFIX)/bin (/usr/local), the data directory $(DATADIR)
 #                 (/var/lib/imulog), the systemd unit to $(PREFIX)/lib/systemd/system, the example
 #                 config to $(SYSCONFDIR)/imulog (/etc; an existing imulogd.conf is kept);
@@ -68,8 +69,10 @@ bench: all
 	$(VENV)/bin/python bench/bench_adev.py --out $(OUT)/bench-adev.md
 	$(VENV)/bin/python bench/bench_analyze.py --out $(OUT)/bench-analyze.md
 	$(VENV)/bin/python bench/bench_acq.py --out $(OUT)/bench-acq.md
+	$(VENV)/bin/python bench/bench_speedacc.py --out $(OUT)/bench-speedacc.md --figures docs/figures
 	{ echo "# Benchmarks"; echo; echo "Written by \`make bench\`; each section names the command that produced it."; \
-	  echo; cat $(OUT)/bench-analyze.md; echo; cat $(OUT)/bench-adev.md; echo; cat $(OUT)/bench-acq.md; } > docs/bench.md
+	  echo; cat $(OUT)/bench-analyze.md; echo; cat $(OUT)/bench-adev.md; echo; cat $(OUT)/bench-acq.md; \
+	  echo; cat $(OUT)/bench-speedacc.md; } > docs/bench.md
 	@echo "results: docs/bench.md"
 
 # The unit names $(PREFIX)/bin/imulogd and the config file under $(SYSCONFDIR); imulogd.conf is
