@@ -38,6 +38,7 @@ from imulog import allan, analysis, ci
 from imulog.noise import basis
 
 __all__ = [
+    "LSQ_TERMS",
     "allan_m_grid",
     "allan_m_loop",
     "allan_m_terms",

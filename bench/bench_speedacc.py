@@ -156,6 +156,8 @@ def estimates(c: Curve, theta: np.ndarray, n: int, rate: float
     co = bl.lsq5(c.tau, c.adev)
     out["lsq5"] = {t: ((math.sqrt(co[t]), None, "ok") if co[t] > 0 else (None, None, "negative"))
                    for t in TERMS}
+    # all five LSQ coefficients: which came out negative (no real coefficient: absurd)
+    out["lsq5"]["negative"] = [t for t in bl.LSQ_TERMS if co[t] < 0]
     f = project_fit(c, theta, n, rate)
     out["fit"] = {t: ((f.terms[t].value, f.terms[t].ci68, "ok") if f.terms[t].identified
                       else (None, None, "none")) for t in TERMS}
@@ -243,11 +245,12 @@ def run_timing(a: argparse.Namespace, n: int, scene: Scene) -> dict:
     # the product's default call (per_decade=10, no explicit τ): the marked point
     jobs["analyze/default"] = (lambda: analysis.analyze(ser), 1)
     runs: dict[str, list[float]] = {k: [] for k in jobs}
+    load0 = os.getloadavg()[0]
     for rep in range(a.repeat):
         for k, (fn, every) in jobs.items():
             if rep % every == 0:
                 runs[k] += timed(fn, 1)
-    res: dict = {"est": {}, "fit": {}, "analyze": {}}
+    res: dict = {"est": {}, "fit": {}, "analyze": {}, "load": [load0, os.getloadavg()[0]]}
     for k, v in runs.items():
         group, name = k.split("/", 1)
         res[group][name] = v
@@ -267,12 +270,14 @@ def run_timing(a: argparse.Namespace, n: int, scene: Scene) -> dict:
     return res
 
 
-def total_time(t: dict, est: str, fit: str) -> float:
-    """Seconds for estimator + fit on the 6-axis record (the project's kernel grids with
-    fit_noise: analyze() end to end, which shares θ between its steps)."""
+def total_time(t: dict, est: str, fit: str, agg: Callable[[list[float]], float] = min
+               ) -> float:
+    """Seconds for estimator + fit on the 6-axis record, the fastest round of each (``agg``
+    picks another statistic); the project's kernel grids with fit_noise: analyze() end to end,
+    which shares θ between its steps."""
     if fit == "fit" and est in ("oct", "dec10", "dec30"):
-        return statistics.median(t["analyze"]["default" if est == "dec10" else est])
-    return statistics.median(t["est"][est]) + statistics.median(t["fit"][f"{est}/{fit}"])
+        return agg(t["analyze"]["default" if est == "dec10" else est])
+    return agg(t["est"][est]) + agg(t["fit"][f"{est}/{fit}"])
 
 
 # ---- accuracy -----------------------------------------------------------------------------------
@@ -283,6 +288,8 @@ def run_accuracy(a: argparse.Namespace, n: int) -> dict:
     own = [e.key for e in ESTIMATORS if e.key not in SAME_AS]
     for sc in SCENES:
         per: dict = {k: {f: {t: [] for t in TERMS} for f in FITS} for k in own}
+        for k in own:
+            per[k]["lsq5"]["negative"] = []
         for seed in range(a.seeds):
             x = simulate(n, a.rate, N=sc.N, B=sc.B, K=sc.K, bias=sc.bias,
                          seed=1000 * (SCENES.index(sc) + 1) + seed)
@@ -291,6 +298,9 @@ def run_accuracy(a: argparse.Namespace, n: int) -> dict:
                 c = curve(k, x, a.rate, theta, True)
                 for f, d in estimates(c, theta, n, a.rate).items():
                     for t, v in d.items():
+                        if t == "negative":
+                            per[k][f][t].append(v)
+                            continue
                         per[k][f][t].append([v[0], list(v[1]) if v[1] else None, v[2]])
             print(f"bench_speedacc: scene {sc.key} seed {seed} done", file=sys.stderr)
         for k, src in SAME_AS.items():
@@ -387,17 +397,18 @@ def figure_pareto(path: Path, stats: dict, times: dict, footer: str, title: str)
         if fr:
             ax.step([p[0] for p in fr], [p[1] for p in fr], where="post", color="k", lw=0.8,
                     alpha=0.5, zorder=0)
-        ax.axhline(top, color="0.8", lw=0.8, zorder=0)
-        ax.annotate("↑ no number (or a negative one) in at least half the seeds", (0.01, top),
-                    xycoords=("axes fraction", "data"), textcoords="offset points",
-                    xytext=(0, 4), fontsize=7, color="0.4")
+        if any(not math.isfinite(p[1]) for p in pts):
+            ax.axhline(top, color="0.8", lw=0.8, zorder=0)
+            ax.annotate("↑ no number (or a negative one) in at least half the seeds",
+                        (0.01, top), xycoords=("axes fraction", "data"),
+                        textcoords="offset points", xytext=(0, 4), fontsize=7, color="0.4")
         ax.set_xscale("log")
         ax.set_yscale("log")
         ax.set_title(name, fontsize=10, pad=14)
         ax.set_ylabel("|relative error|: median, bar 16–84 % of seeds")
         ax.grid(True, which="both", alpha=0.25)
     for ax in axs[1]:
-        ax.set_xlabel(f"compute time, s, for {title} (estimator + fit)")
+        ax.set_xlabel(f"compute time, s, for {title} (estimator + fit; fastest round)")
     handles = [Line2D([], [], color=e.color, marker="s", ls="", label=e.label)
                for e in ESTIMATORS if e.key in ests]
     handles += [Line2D([], [], color="k", marker=MARKER[f], ls="", mfc="none",
@@ -490,9 +501,12 @@ def page(a: argparse.Namespace, n: int, stats: dict, times: dict, figs: list[str
          "(per-axis accuracy: the axes of a 6-axis record are independent records of this "
          "kind); error = estimate/truth − 1. Time: a 6-axis record of the same length "
          f"({n} samples per axis, float64), {a.repeat} interleaved rounds of every "
-         "estimator, fit and `analyze()` call, medians (allantools and the likelihood fits of "
-         "the other estimators' curves: one round in three). The machine is shared: compare "
-         "ratios, not seconds. The `allan.m` double loop (pure "
+         "estimator, fit and `analyze()` call (allantools and the likelihood fits of the "
+         "other estimators' curves: one round in three); the chart's time is the fastest "
+         "round (the cost without contention), the table gives it and the median. The "
+         "machine is shared with other jobs (1-minute load average "
+         f"{times['load'][0]:.1f} at the start of the timing, {times['load'][1]:.1f} at its "
+         "end, on 2 CPUs): compare ratios, not seconds. The `allan.m` double loop (pure "
          "Python, vectorised across the 6 axes only) ran on the first "
          f"{lp['frac_n']} samples ({lp['frac_s']:.1f} s for {lp['steps_frac']} inner steps, "
          f"{lp['s_per_step'] * 1e6:.2f} µs each) and is extrapolated linearly in its number of "
@@ -509,7 +523,7 @@ def page(a: argparse.Namespace, n: int, stats: dict, times: dict, figs: list[str
         "",
         *[f"![{f}](figures/{f})" for f in figs],
         "",
-        ("| estimator | fit | time s (6 axes) | N median (16–84 %) | B median (16–84 %) "
+        ("| estimator | fit | time s, 6 axes: fastest (median) | N median (16–84 %) | B median (16–84 %) "
          "| K median (16–84 %) | stated 68 % half-width / coverage | no number (N,B,K) | K printed "
          "when absent |"),
         "|---|---|---|---|---|---|---|---|---|",
@@ -527,12 +541,25 @@ def page(a: argparse.Namespace, n: int, stats: dict, times: dict, figs: list[str
                 miss += f" ({neg} negative)"
             absent = stats["noK"][k][f]["K"]
             mark = " **(default)**" if (k, f) == DEFAULT else ""
-            lines_t = total_time(times, k, f)
-            L.append(f"| {EST[k].label}{mark} | {f} | {lines_t:.3g} | {' | '.join(cells)} | "
+            tt = (f"{total_time(times, k, f):.3g} "
+                  f"({total_time(times, k, f, statistics.median):.3g})")
+            L.append(f"| {EST[k].label}{mark} | {f} | {tt} | {' | '.join(cells)} | "
                      f"{ci} | {miss} | {absent['given']}/{absent['n']} |")
+    L += ["", ("Five-term unweighted LSQ: records (of "
+               f"{a.seeds}) with a negative coefficient — no real value, the fit traded one "
+               "term against another — among Q, N, B, K, R (truth Q = R = 0):"), "",
+          "| estimator | " + " | ".join(f"{sc_.title}: any (Q,N,B,K,R)" for sc_ in SCENES)
+          + " |", "|---|" + "---|" * len(SCENES)]
+    for k in ests:
+        cells = []
+        for sc_ in SCENES:
+            g = stats["lsq5_negative"][sc_.key][k]
+            cells.append(f"{g['any']} ({','.join(str(g[t]) for t in bl.LSQ_TERMS)})")
+        L.append(f"| {EST[k].label} | {' | '.join(cells)} |")
     d = stats["full"][DEFAULT[0]][DEFAULT[1]]
     L += ["", (f"Default (`imulog analyze`: OADEV at 10/decade, `fit_noise`): "
-               f"{total_time(times, *DEFAULT):.2f} s for the 6 axes; median |error| N "
+               f"{total_time(times, *DEFAULT):.2f} s for the 6 axes (fastest round; median "
+               f"{total_time(times, *DEFAULT, statistics.median):.2f} s); median |error| N "
                f"{fmt_e(d['N'], 'med_abs')}, B {fmt_e(d['B'], 'med_abs')}, K "
                f"{fmt_e(d['K'], 'med_abs')}; K identified when absent in "
                f"{stats['noK'][DEFAULT[0]][DEFAULT[1]]['K']['given']} of {a.seeds} records. "
@@ -575,6 +602,11 @@ def main() -> int:
     acc = run_accuracy(a, n)
     stats = {sc.key: {k: {f: {t: summary(acc[sc.key][k][f][t], sc.truth(t)) for t in TERMS}
                           for f in FITS} for k in acc[sc.key]} for sc in SCENES}
+    # LSQ: seeds with at least one negative coefficient among the five, and per term
+    stats["lsq5_negative"] = {
+        sc.key: {k: {"any": sum(1 for v in acc[sc.key][k]["lsq5"]["negative"] if v),
+                     **{t: sum(1 for v in acc[sc.key][k]["lsq5"]["negative"] if t in v)
+                        for t in bl.LSQ_TERMS}} for k in acc[sc.key]} for sc in SCENES}
     stats["worst"] = {k: {f: worst(acc["full"][k][f], SCENES[0]) for f in FITS}
                       for k in acc["full"]}
     stats["anymiss"] = {k: {f: sum(any(acc["full"][k][f][t][i][0] is None for t in TERMS)
