@@ -200,15 +200,16 @@ def time_loop(X: np.ndarray, rate: float, frac_n: int) -> dict[str, float]:
     extrapolation to the whole record, and its agreement with the fast equivalent."""
     xf = np.ascontiguousarray(X[:frac_n])
     mf = bl.allan_m_grid(frac_n)
-    t = time.perf_counter()
+    t, c = time.perf_counter(), time.process_time()
     out = bl.allan_m_loop(xf, rate, mf)
-    dt = time.perf_counter() - t
+    dt, dc = time.perf_counter() - t, time.process_time() - c
     ref = np.column_stack([allan.oadev_phase(np.cumsum(xf[:, k]) / rate, rate, mf).adev
                            for k in range(xf.shape[1])])
     steps_f = bl.allan_m_terms(frac_n, mf)
     steps = bl.allan_m_terms(X.shape[0], bl.allan_m_grid(X.shape[0]))
     return {"frac_n": frac_n, "frac_s": dt, "steps_frac": steps_f, "steps": steps,
             "s_per_step": dt / steps_f, "extrapolated_s": dt / steps_f * steps,
+            "extrapolated_cpu_s": dc / steps_f * steps,
             "max_rel_diff": float(np.max(np.abs(out / ref - 1)))}
 
 
@@ -245,17 +246,23 @@ def run_timing(a: argparse.Namespace, n: int, scene: Scene) -> dict:
     # the product's default call (per_decade=10, no explicit τ): the marked point
     jobs["analyze/default"] = (lambda: analysis.analyze(ser), 1)
     runs: dict[str, list[float]] = {k: [] for k in jobs}
+    cpu: dict[str, list[float]] = {k: [] for k in jobs}
     load0 = os.getloadavg()[0]
     for rep in range(a.repeat):
         for k, (fn, every) in jobs.items():
             if rep % every == 0:
+                c = time.process_time()
                 runs[k] += timed(fn, 1)
-    res: dict = {"est": {}, "fit": {}, "analyze": {}, "load": [load0, os.getloadavg()[0]]}
+                cpu[k].append(time.process_time() - c)
+    res: dict = {"est": {}, "fit": {}, "analyze": {}, "load": [load0, os.getloadavg()[0]],
+                 "cpu": {"est": {}, "fit": {}, "analyze": {}}}
     for k, v in runs.items():
         group, name = k.split("/", 1)
         res[group][name] = v
+        res["cpu"][group][name] = cpu[k]
     res["loop"] = time_loop(X, rate, a.loop_samples)
     res["est"]["loop"] = [res["loop"]["extrapolated_s"]]
+    res["cpu"]["est"]["loop"] = [res["loop"]["extrapolated_cpu_s"]]
     # agreement of the estimators whose accuracy is taken from another's numbers
     m10 = grid_m("dec10", n)
     c_ref = allan.oadev(X[:, :1], rate, m10).adev[:, 0]
@@ -504,6 +511,8 @@ def page(a: argparse.Namespace, n: int, stats: dict, times: dict, figs: list[str
          "estimator, fit and `analyze()` call (allantools and the likelihood fits of the "
          "other estimators' curves: one round in three); the chart's time is the fastest "
          "round (the cost without contention), the table gives it and the median. The "
+         "CPU s: the least CPU time of the process over the rounds (all threads; less sensitive "
+         "to other jobs than wall time; up to twice the wall time of the two-thread kernel). The "
          "machine is shared with other jobs (1-minute load average "
          f"{times['load'][0]:.1f} at the start of the timing, {times['load'][1]:.1f} at its "
          "end, on 2 CPUs): compare ratios, not seconds. The `allan.m` double loop (pure "
@@ -523,10 +532,10 @@ def page(a: argparse.Namespace, n: int, stats: dict, times: dict, figs: list[str
         "",
         *[f"![{f}](figures/{f})" for f in figs],
         "",
-        ("| estimator | fit | time s, 6 axes: fastest (median) | N median (16–84 %) | B median (16–84 %) "
+        ("| estimator | fit | time s, 6 axes: fastest (median) | CPU s | N median (16–84 %) | B median (16–84 %) "
          "| K median (16–84 %) | stated 68 % half-width / coverage | no number (N,B,K) | K printed "
          "when absent |"),
-        "|---|---|---|---|---|---|---|---|---|",
+        "|---|---|---|---|---|---|---|---|---|---|",
     ]
     for k in ests:
         for f in FITS:
@@ -543,7 +552,8 @@ def page(a: argparse.Namespace, n: int, stats: dict, times: dict, figs: list[str
             mark = " **(default)**" if (k, f) == DEFAULT else ""
             tt = (f"{total_time(times, k, f):.3g} "
                   f"({total_time(times, k, f, statistics.median):.3g})")
-            L.append(f"| {EST[k].label}{mark} | {f} | {tt} | {' | '.join(cells)} | "
+            L.append(f"| {EST[k].label}{mark} | {f} | {tt} | "
+                     f"{total_time(times['cpu'], k, f):.3g} | {' | '.join(cells)} | "
                      f"{ci} | {miss} | {absent['given']}/{absent['n']} |")
     L += ["", ("Five-term unweighted LSQ: records (of "
                f"{a.seeds}) with a negative coefficient — no real value, the fit traded one "
