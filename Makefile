@@ -68,8 +68,9 @@ bench: all
 	$(VENV)/bin/pip install -q -e 'host[benchmark]'
 	$(VENV)/bin/python bench/bench_adev.py --out $(OUT)/bench-adev.md
 	$(VENV)/bin/python bench/bench_analyze.py --out $(OUT)/bench-analyze.md
-	$(VENV)/bin/python bench/bench_acq.py --out $(OUT)/bench-acq.md
+	$(VENV)/bin/python bench/bench_acq.py --out $(OUT)/bench-acq.md --figure docs/figures/acq-speedacc.png
 	$(VENV)/bin/python bench/bench_speedacc.py --out $(OUT)/bench-speedacc.md --figures docs/figures
+	$(VENV)/bin/python bench/regime_figures.py --out docs/figures
 	{ echo "# Benchmarks"; echo; echo "Written by \`make bench\`; each section names the command that produced it."; \
 	  echo; cat $(OUT)/bench-analyze.md; echo; cat $(OUT)/bench-adev.md; echo; cat $(OUT)/bench-acq.md; \
 	  echo; cat $(OUT)/bench-speedacc.md; } > docs/bench.md
