@@ -401,9 +401,11 @@ def figure(configs: list[Config], res: dict[str, Result], path: Path, footer: st
             col = colours.get(c.mode.id, "black")
             ax.scatter([x], [y], marker=markers.get(c.rate, "D"), s=60,
                        facecolors=col if c.stalls == 0 else "none", edgecolors=col)
-            if lost:
-                ax.annotate(f"lost {lost}", (x, y), textcoords="offset points", xytext=(5, 4),
-                            fontsize=7, color=col)
+            if lost:  # stalled runs labelled above the point, the others below
+                ax.annotate(f"{c.rate} Hz{' st' if c.stalls else ''}: lost {lost}", (x, y),
+                            textcoords="offset points", fontsize=6, color=col,
+                            xytext=(6, 5 + 7 * (c.rate // 400)) if c.stalls
+                            else (6, -9 - 7 * (c.rate // 400)))
     axes[0].set_xlabel("daemon CPU per recorded sample, µs (real time, median)")
     axes[1].set_xlabel("I²C transactions per recorded sample (steady state)")
     axes[0].set_ylabel(f"timestamp error p99.9, µs (virtual time; < {FIG_ERROR_FLOOR_US:g} "
