@@ -7,6 +7,7 @@
 #                 (imusim --virtual-time); then info, jitter and allan (+ plot)
 #   make bench    benchmarks; results (with the command) written to docs/bench.md, figures to
 #                 docs/figures (the speed-accuracy chart: bench/bench_speedacc.py, ≈ 6 min)
+#   make bench-quick  every benchmark at a small size into out/quick (a smoke check)
 #   make install  imulogd to $(PREFIX)/bin (/usr/local), the data directory $(DATADIR)
 #                 (/var/lib/imulog), the systemd unit to $(PREFIX)/lib/systemd/system, the example
 #                 config to $(SYSCONFDIR)/imulog (/etc; an existing imulogd.conf is kept);
@@ -39,7 +40,7 @@ else
 DAEMON := $(FW)/imulogd
 endif
 
-.PHONY: all firmware venv test demo bench clean install
+.PHONY: all firmware venv test demo bench bench-quick clean install
 all: firmware venv
 
 firmware:
@@ -75,6 +76,18 @@ bench: all
 	  echo; cat $(OUT)/bench-analyze.md; echo; cat $(OUT)/bench-adev.md; echo; cat $(OUT)/bench-acq.md; \
 	  echo; cat $(OUT)/bench-speedacc.md; } > docs/bench.md
 	@echo "results: docs/bench.md"
+
+# Every benchmark at a small size (a smoke check: they run and write their outputs), into
+# $(OUT)/quick; docs/ is not touched. Minutes, not a measurement.
+bench-quick: all
+	@mkdir -p $(OUT)/quick
+	$(VENV)/bin/pip install -q -e 'host[benchmark]'
+	$(VENV)/bin/python bench/bench_adev.py --hours 0.05 --axes 2 --repeat 1 --out $(OUT)/quick/bench-adev.md
+	$(VENV)/bin/python bench/bench_analyze.py --hours 0.05 --repeat 1 --work $(OUT)/quick/work --out $(OUT)/quick/bench-analyze.md
+	$(VENV)/bin/python bench/bench_acq.py --duration 4 --baseline 1 --repeat 1 --rates 200 --jobs 2 --out $(OUT)/quick/bench-acq.md --figure $(OUT)/quick/acq-speedacc.png
+	$(VENV)/bin/python bench/bench_speedacc.py --quick --out $(OUT)/quick/bench-speedacc.md --figures $(OUT)/quick
+	$(VENV)/bin/python bench/regime_figures.py --out $(OUT)/quick
+	@echo "quick results: $(OUT)/quick"
 
 # The unit names $(PREFIX)/bin/imulogd and the config file under $(SYSCONFDIR); imulogd.conf is
 # installed only if absent (an edited one survives a reinstall); the example is always refreshed.
