@@ -185,13 +185,15 @@ def load_series(path: str | list[str], *, sensor: str | None, rate_hz: float | N
                 raise InputError(str(e.args[0])) from None
         out = []
         with rec:  # the series hold copies: the file's pages are released before the analysis
+            cols = rec.sensor_columns(chosen, S.SERIES_COLUMNS)  # one pass for every sensor
             for s in chosen:
                 want = unit if unit is not None else (default_units or {}).get(s.unit)
                 if (unit is not None and len(chosen) > 1
                         and S.UNITS.get(s.unit, {}).get(unit) is None):
                     want = (default_units or {}).get(s.unit)  # --unit deg/s: accel unchanged
                 out.append(S.from_recording(rec, s, policy=gaps,  # type: ignore[arg-type]
-                                            rate_hz=rate_hz, unit=want))
+                                            rate_hz=rate_hz, unit=want,
+                                            columns=cols.pop(s.sensor_id)))
         return out
     if sensor is not None:
         raise UsageError("--sensor is only for recordings")

@@ -20,7 +20,7 @@ import mmap
 import os
 import struct
 import zlib
-from collections.abc import Iterator, Sequence
+from collections.abc import Iterator, Mapping, Sequence
 from dataclasses import dataclass
 from typing import BinaryIO
 
@@ -315,9 +315,13 @@ _U32 = np.uint32(0xFFFFFFFF)
 # Block header fields: (name, byte offset in the header, dtype).
 _HEAD_FIELDS = (("block_seq", 8, "<u4"), ("record_type", 12, "<u2"), ("record_len", 14, "<u2"),
                 ("n_records", 16, "<u4"), ("payload_len", 20, "<u4"), ("crc", 28, "<u4"))
-# SAMPLE fields for columns(): name → (byte offset in the record, gathered dtype).
+# SAMPLE fields: name → (byte offset in the record, gathered dtype).
 _SAMPLE_FIELDS = {"seq": (4, "<u4"), "t_ns": (8, "<i8"), "raw": (16, "(3,)<i2"),
                   "flags": (22, "<u2")}
+# What :meth:`Recording.sensor_columns` reads of a SAMPLE record: (byte offset, dtype, the
+# fields it holds); raw and flags are one little-endian 8-byte word (3 × i16, u16).
+_SAMPLE_READS = ((4, "<u4", {"seq"}), (8, "<i8", {"t_ns"}), (16, "<u8", {"raw", "flags"}))
+_READ_AT = {name: at for at, _, used in _SAMPLE_READS for name in used}
 
 
 def _descriptor_v11_problem(i: int, d: np.void) -> str | None:
@@ -443,6 +447,7 @@ class Recording:
         self._last_sync = -1
         if not header_only:
             self._parse_blocks()
+            self._keep_sparse()
             self._release(0, self.size)  # parsed: its pages need not stay resident
 
     # ------------------------------------------------------------------ header
@@ -941,18 +946,21 @@ class Recording:
         (record_type, record_len)?; every record's sensor_id, uint8)."""
         payload, nrec, rlen = blocks
         out = np.zeros(payload.size, dtype=bool)
-        sids = []
+        sids = np.empty(int(nrec.sum()), np.uint8)
         mask = np.uint32(0xFFFF00FF)
+        a = 0
         for b0, b1, word in self._field_chunks(blocks, 0, "<u4"):
             n, rl = nrec[b0:b1], rlen[b0:b1]
             if np.all(rl == rl[0]):
                 bad = (word & mask) != np.uint32(rtype | (int(rl[0]) << 16))
             else:
                 bad = (word & mask) != np.repeat(rtype | (rl << 16), n).astype(np.uint32)
-            first = np.concatenate(([0], np.cumsum(n)[:-1]))
-            out[b0:b1] = np.add.reduceat(bad, first) > 0
-            sids.append((word >> np.uint32(8)).astype(np.uint8))
-        return out, (np.concatenate(sids) if sids else np.empty(0, np.uint8))
+            if bad.any():  # (a good file has none: no per-block reduction)
+                first = np.concatenate(([0], np.cumsum(n)[:-1]))
+                out[b0:b1] = np.add.reduceat(bad, first) > 0
+            sids[a : a + word.size] = word.view(np.uint8)[1::4]  # byte 1: sensor_id
+            a += word.size
+        return out, sids
 
     def _field_chunks(self, blocks: tuple[np.ndarray, np.ndarray, np.ndarray], at: int,
                       dtype: str) -> Iterator[tuple[int, int, np.ndarray]]:
@@ -965,34 +973,50 @@ class Recording:
                        ) -> Iterator[tuple[int, int, list[np.ndarray]]]:
         """Yield (b0, b1, values): for each (byte offset, dtype) of ``fields``, that field of
         every record of blocks b0..b1-1, in file order, about ``_CHUNK_RECORDS`` records at a
-        time.
+        time (:meth:`_chunk_fields`); each chunk's pages leave the resident set once it is
+        read (also when the caller stops early)."""
+        for b0, b1, cum in self._block_chunks(blocks[1]):
+            try:
+                yield b0, b1, self._chunk_fields(blocks, b0, b1, cum, fields)
+            finally:
+                self._release_blocks(blocks, b0, b1)
+
+    def _chunk_fields(self, blocks: tuple[np.ndarray, np.ndarray, np.ndarray], b0: int,
+                      b1: int, cum: np.ndarray, fields: Sequence[tuple[int, str]]
+                      ) -> list[np.ndarray]:
+        """For each (byte offset, dtype) of ``fields``, that field of every record of blocks
+        b0..b1-1 (``cum``: their cumulative record counts from 0), in file order.
 
         Blocks of many records of one length are copied as slices of a zero-copy strided view
         of the file (a memcpy per block); blocks of few records (crafted files) are gathered by
         offset (no per-block Python work). Either way the work is linear in the records.
         """
         payload, nrec, rlen = blocks
-        for b0, b1, cum in self._block_chunks(nrec):
-            n = nrec[b0:b1]
-            rl = rlen[b0:b1]
-            r = int(rl[0])
-            if n.sum() >= _SLICE_MIN_RECORDS * (b1 - b0) and np.all(rl == r):
-                start = payload[b0:b1]
-                base = start % r
-                first = ((start - base) // r).tolist()
-                bases, counts = base.tolist(), n.tolist()
-                out = []
-                for at, dt in fields:
-                    view = {bs: self._strided(dt, bs + at, r) for bs in set(bases)}
-                    out.append(np.concatenate([view[bs][i : i + k] for i, bs, k in
-                                               zip(first, bases, counts, strict=True)]))
-                yield b0, b1, out
-            else:
-                off = self._offsets(payload[b0:b1], n, rl, cum)
-                yield b0, b1, [self._at(dt, off + at) for at, dt in fields]
-            # copied: the chunk's pages can leave the resident set (peak memory = the arrays
-            # being built, not the file)
-            self._release(int(payload[b0]), int(payload[b1 - 1]) + int(n[-1]) * int(rl[-1]))
+        n = nrec[b0:b1]
+        rl = rlen[b0:b1]
+        r = int(rl[0])
+        if n.sum() >= _SLICE_MIN_RECORDS * (b1 - b0) and np.all(rl == r):
+            start = payload[b0:b1]
+            base = start % r
+            first = ((start - base) // r).tolist()
+            bases, counts = base.tolist(), n.tolist()
+            out = []
+            for at, dt in fields:
+                view = {bs: self._strided(dt, bs + at, r) for bs in set(bases)}
+                out.append(np.concatenate([view[bs][i : i + k] for i, bs, k in
+                                           zip(first, bases, counts, strict=True)]))
+            return out
+        off = self._offsets(payload[b0:b1], n, rl, cum)
+        return [self._at(dt, off + at) for at, dt in fields]
+
+    def _release_blocks(self, blocks: tuple[np.ndarray, np.ndarray, np.ndarray], b0: int,
+                        b1: int) -> None:
+        """:meth:`_release` the bytes from block b0's payload to the end of block b1-1's (the
+        blocks' records are copied: peak memory is then the arrays being built, not the
+        file)."""
+        payload, nrec, rlen = blocks
+        self._release(int(payload[b0]), int(payload[b1 - 1]) + int(nrec[b1 - 1]) *
+                      int(rlen[b1 - 1]))
 
     def _release(self, start: int, stop: int) -> None:
         """Let the pages of bytes [start, stop) leave the resident set (memory-mapped files on
@@ -1116,6 +1140,19 @@ class Recording:
                 else:
                     self._note_truncation()
 
+    def _keep_sparse(self) -> None:
+        """Copy out, while the parse has the file's pages resident, the records of the types
+        that are few and spread over the whole file (TEMP, GAP, EVENT, END: all but SAMPLE
+        and DRAIN, when they total at most 1/64 of the file). Read later from released pages
+        they would fault in the file around every record (the kernel maps 64 KiB around a
+        fault), as much memory as the file for an instant."""
+        for t in F.RECORD_TYPES:
+            if t in (F.REC_SAMPLE, F.REC_DRAIN):
+                continue
+            n = int(self._sid.get(t, np.empty(0)).size)
+            if n and n * F.RECORD_TYPES[t][1].itemsize <= self.size // 64:
+                self._all(t)
+
     # ------------------------------------------------------------------ access
     def _all(self, rtype: int) -> np.ndarray:
         """All records of a type, packed to the known dtype, in file order (one copy)."""
@@ -1184,7 +1221,8 @@ class Recording:
             yield vals
 
     def columns(self, sensor: int | str | SensorInfo,
-                fields: Sequence[str] = ("seq", "raw")) -> dict[str, np.ndarray]:
+                fields: Sequence[str] | Mapping[str, int | None] = ("seq", "raw"),
+                limit: int | None = None) -> dict[str, np.ndarray]:
         """Only the requested fields of one sensor's samples, in file order, each copied once.
 
         Parameters
@@ -1194,7 +1232,11 @@ class Recording:
         fields : sequence of str
             Any of ``seq`` (int64 (N,), unwrapped across the 2³² wrap), ``raw`` (int16 (N, 3),
             counts in ``axis_order``), ``t_ns`` (alias ``t_mono_ns``; int64 (N,), ns) and
-            ``flags`` (uint16 (N,)).
+            ``flags`` (uint16 (N,)); or a mapping of these names to the number of samples
+            wanted of each from the start (None: all).
+        limit : int, optional
+            Only the sensor's first ``limit`` samples (the file is read no further than they
+            reach).
 
         Returns
         -------
@@ -1202,39 +1244,99 @@ class Recording:
             One array per requested field, keyed as requested.
         """
         sid = self.sensor(sensor).sensor_id
-        names = {f: ("t_ns" if f == "t_mono_ns" else f) for f in fields}
+        return self.sensor_columns((sid,), fields, limit)[sid]
+
+    def sensor_columns(self, sensors: Sequence[int | str | SensorInfo],
+                       fields: Sequence[str] | Mapping[str, int | None] = ("seq", "raw"),
+                       limit: int | None = None) -> dict[int, dict[str, np.ndarray]]:
+        """:meth:`columns` of several sensors from one pass over the SAMPLE records.
+
+        Each chunk of blocks is copied out of the file once per field read (``seq``, ``t_ns``,
+        and ``raw`` and ``flags`` together as the record's last 8 bytes), then split by sensor:
+        a second sensor costs its selection only, not another pass over the file. A field
+        wanted for the first samples only is no longer read once every sensor has them.
+
+        Parameters
+        ----------
+        sensors : sequence of int, str or SensorInfo
+            Which sensors (see :meth:`sensor`).
+        fields : sequence of str, or mapping of str to int or None
+            Field names as for :meth:`columns`; or each name mapped to the number of samples
+            wanted of it from the start (None: all).
+        limit : int, optional
+            At most this many samples of every field.
+
+        Returns
+        -------
+        dict of int to dict of str to ndarray
+            By sensor id, the arrays of :meth:`columns`, keyed as requested.
+        """
+        sids = list(dict.fromkeys(self.sensor(s).sensor_id for s in sensors))
+        caps = field_caps(fields, limit)
+        names = {f: ("t_ns" if f == "t_mono_ns" else f) for f in caps}
+        want: dict[str, int | None] = {}  # internal name → samples wanted (None: all)
         for f, name in names.items():
-            if name not in _SAMPLE_FIELDS:
-                raise KeyError(f"no sample field {f!r} (have seq, raw, t_ns, flags)")
-        n = int(np.count_nonzero(self._sid.get(F.REC_SAMPLE, np.empty(0, np.uint8)) == sid))
-        out: dict[str, np.ndarray] = {}
-        for name in set(names.values()):
-            out[name] = (np.empty((n, 3), np.int16) if name == "raw" else
-                         np.empty(n, np.uint16 if name == "flags" else np.int64))
-        payload, nrec, rlen = self._blocks[F.REC_SAMPLE]
+            c, w = caps[f], want.get(name, 0)
+            want[name] = None if c is None or w is None else max(c, w)
         ids = self._sid.get(F.REC_SAMPLE, np.empty(0, np.uint8))
-        k, a = 0, 0
-        for b0, b1, cum in self._block_chunks(nrec):
-            # One gather per field from the file (no copy of the chunk's other records).
-            off = self._offsets(payload[b0:b1], nrec[b0:b1], rlen[b0:b1], cum)
-            sel = off[_select(ids[a : a + off.size], sid)]
-            a += off.size
-            m = sel.size
-            if len(out) > 1:  # one gather of whole records, then strided copies per field
-                recs = self._at("V24", sel).view(F.SAMPLE_DTYPE)
-                for name, arr in out.items():
-                    arr[k : k + m] = recs["t_mono_ns" if name == "t_ns" else name]
+        out: dict[int, dict[str, np.ndarray]] = {}
+        for sid in sids:
+            have = int(np.count_nonzero(ids == sid))
+            out[sid] = {name: np.empty((m, 3), np.int16) if name == "raw" else
+                        np.empty(m, np.uint16 if name == "flags" else np.int64)
+                        for name, c in want.items()
+                        for m in (have if c is None else min(have, c),)}
+        done = {sid: dict.fromkeys(want, 0) for sid in sids}
+        blocks = self._blocks[F.REC_SAMPLE]
+        a = 0
+        for b0, b1, cum in self._block_chunks(blocks[1]):
+            # the record words still needed by some sensor, named by their offset
+            left = {name for sid in sids for name, k in done[sid].items()
+                    if k < out[sid][name].shape[0]}
+            reads = [(at, dt) for at, dt, used in _SAMPLE_READS if used & left]
+            if not reads:
+                break
+            vals = dict(zip((at for at, _ in reads),
+                            self._chunk_fields(blocks, b0, b1, cum, reads), strict=True))
+            m = int(cum[-1])
+            chunk_ids = ids[a : a + m]
+            a += m
+            for sid in sids:
+                self._split_chunk(vals, _select(chunk_ids, sid), out[sid], done[sid])
+            self._release_blocks(blocks, b0, b1)
+        res = {}
+        for sid in sids:
+            if "seq" in out[sid]:
+                _unwrap_inplace(out[sid]["seq"])
+            res[sid] = {f: out[sid][name][: caps[f]] for f, name in names.items()}
+        return res
+
+    @staticmethod
+    def _split_chunk(vals: dict[int, np.ndarray], sel: slice | np.ndarray,
+                     out: dict[str, np.ndarray], done: dict[str, int]) -> None:
+        """Copy one sensor's records (``sel``) of a chunk's record words (``vals``, by byte
+        offset) into its columns ``out``, each up to its length; ``done`` counts what each
+        holds."""
+        picked: dict[int, np.ndarray] = {}
+        for name, arr in out.items():
+            k = done[name]
+            if k >= arr.shape[0]:
+                continue
+            at = _READ_AT[name]
+            if at not in picked:
+                picked[at] = vals[at][sel]
+            v = picked[at][: arr.shape[0] - k]
+            j = k + v.shape[0]
+            if at == 16:  # raw[3] and flags share the record's last 8 bytes
+                tail = np.ascontiguousarray(v).view("<i2").reshape(-1, 4)
+                if name == "flags":
+                    arr[k:j] = tail[:, 3]
+                else:
+                    for c in range(3):  # (column by column: 4x faster than one 2-D copy)
+                        arr[k:j, c] = tail[:, c]
             else:
-                for name, arr in out.items():
-                    at, dt = _SAMPLE_FIELDS[name]
-                    arr[k : k + m] = self._at(dt, sel + at)  # (np.take would copy the view)
-            k += m
-            # copied: the chunk's pages may leave the resident set (the peak memory is then the
-            # arrays being built, not the file)
-            self._release(int(payload[b0]), int(payload[b1 - 1] + nrec[b1 - 1] * rlen[b1 - 1]))
-        if "seq" in out:
-            _unwrap_inplace(out["seq"])
-        return {f: out[name] for f, name in names.items()}
+                arr[k:j] = v
+            done[name] = j
 
     def summary(self, sensor: int | str | SensorInfo) -> SensorSummary:
         """Counts, time span, last seq and flag counts of one sensor's samples.
@@ -1417,15 +1519,31 @@ def _cat(parts: list[np.ndarray]) -> np.ndarray:
     return np.concatenate(parts) if parts else np.empty(0, np.int64)
 
 
+def field_caps(fields: Sequence[str] | Mapping[str, int | None],
+               limit: int | None = None) -> dict[str, int | None]:
+    """The sample fields asked of :meth:`Recording.sensor_columns`, each with the number of
+    samples wanted from the start (None: all): names (all of them, as ``limit`` allows) or a
+    mapping name → count, capped by ``limit``. Raises KeyError for an unknown name."""
+    items = fields.items() if isinstance(fields, Mapping) else ((f, None) for f in fields)
+    cap = None if limit is None else max(0, int(limit))
+    out: dict[str, int | None] = {}
+    for f, c in items:
+        if ("t_ns" if f == "t_mono_ns" else f) not in _SAMPLE_FIELDS:
+            raise KeyError(f"no sample field {f!r} (have seq, raw, t_ns, flags)")
+        c = None if c is None else max(0, int(c))
+        out[f] = c if cap is None else cap if c is None else min(c, cap)
+    return out
+
+
 def _unwrap_inplace(seq: np.ndarray) -> None:
     """Unwrap u32 sequence numbers held in an int64 array, in place: a step below −2³¹ is a
     wrap (+2³² from there on), a step above 2³¹ an unwrap."""
-    if seq.size < 2:
-        return
+    if seq.size < 2 or int(seq.max()) - int(seq.min()) <= (1 << 31):
+        return  # the usual case: no step can exceed 2³¹ (two reductions, no copy)
     d = np.diff(seq)
     wrap, unwrap = d < -(1 << 31), d > (1 << 31)
     del d
-    if not (wrap.any() or unwrap.any()):  # the usual case: no step of 2³¹ (no copy, no sum)
+    if not (wrap.any() or unwrap.any()):
         return
     w = wrap.astype(np.int64)
     w -= unwrap

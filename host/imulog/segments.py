@@ -16,7 +16,7 @@ from __future__ import annotations
 
 import itertools
 import os
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import replace
 
 import numpy as np
@@ -32,6 +32,7 @@ from .reader import (
     SensorInfo,
     SensorSummary,
     _unwrap_inplace,
+    field_caps,
 )
 
 __all__ = ["RecordingSet", "open_set", "segment_paths"]
@@ -197,14 +198,45 @@ class RecordingSet:
     n_events = property(lambda self: self._sum("n_events"))
 
     def columns(self, sensor: int | str | SensorInfo,
-                fields: Sequence[str] = ("seq", "raw")) -> dict[str, np.ndarray]:
+                fields: Sequence[str] | Mapping[str, int | None] = ("seq", "raw"),
+                limit: int | None = None) -> dict[str, np.ndarray]:
         """:meth:`Recording.columns` over every segment, concatenated in segment order (seq
         unwrapped over the whole set)."""
-        parts = [r.columns(sensor, fields) for r in self.segments]
-        out = {f: np.concatenate([p[f] for p in parts]) for f in fields}
-        for f in fields:
-            if f == "seq":
-                _unwrap_inplace(out[f])
+        sid = self.sensor(sensor).sensor_id
+        return self.sensor_columns((sid,), fields, limit)[sid]
+
+    def sensor_columns(self, sensors: Sequence[int | str | SensorInfo],
+                       fields: Sequence[str] | Mapping[str, int | None] = ("seq", "raw"),
+                       limit: int | None = None) -> dict[int, dict[str, np.ndarray]]:
+        """:meth:`Recording.sensor_columns` over every segment (a segment is not read once
+        the ones before it hold every sample asked for)."""
+        sids = list(dict.fromkeys(self.sensor(s).sensor_id for s in sensors))
+        if not sids:
+            return {}
+        caps = field_caps(fields, limit)
+        left = {sid: dict(caps) for sid in sids}  # samples still wanted (None: all)
+        parts: dict[int, list[dict[str, np.ndarray]]] = {sid: [] for sid in sids}
+        for r in self.segments:
+            need = {f: None if any(left[sid][f] is None for sid in sids) else
+                    max(left[sid][f] for sid in sids) for f in caps}  # type: ignore[type-var]
+            if parts[sids[0]] and all(v == 0 for v in need.values()):
+                break
+            got = r.sensor_columns(sids, need)
+            for sid in sids:
+                p = {}
+                for f, a in got[sid].items():
+                    k = left[sid][f]
+                    if k is not None:
+                        a = a[:k]
+                        left[sid][f] = k - a.shape[0]
+                    p[f] = a
+                parts[sid].append(p)
+        out = {}
+        for sid in sids:
+            out[sid] = {f: np.concatenate([p[f] for p in parts[sid]]) for f in caps}
+            for f in caps:
+                if f == "seq":
+                    _unwrap_inplace(out[sid][f])
         return out
 
     def samples(self, sensor: int | str | SensorInfo) -> Samples:

@@ -37,6 +37,7 @@ from .jitter import RateFit, fit_rate, fit_rate_brackets
 from .reader import Recording, SensorInfo, _unwrap_inplace
 
 __all__ = [
+    "SERIES_COLUMNS",
     "GapPolicy",
     "Series",
     "SeriesError",
@@ -56,6 +57,11 @@ GapPolicy = Literal["aware", "longest", "interpolate"]
 #: hundreds of MB. ``imulog jitter`` fits the whole record.
 RATE_FIT_SAMPLES = 1 << 20
 GAP_POLICIES: tuple[str, ...] = ("aware", "longest", "interpolate")
+#: The sample columns :func:`from_recording` reads (its ``columns`` argument), as fields of
+#: :meth:`imulog.reader.Recording.sensor_columns`: seq and raw whole, the stamps and flags only
+#: as far as the rate fit reads them.
+SERIES_COLUMNS: dict[str, int | None] = {"seq": None, "raw": None, "t_ns": RATE_FIT_SAMPLES,
+                                         "flags": RATE_FIT_SAMPLES}
 
 #: Units a sensor's series can be given in, per descriptor SI unit: name → factor from SI.
 UNITS: dict[str, dict[str, float]] = {
@@ -361,7 +367,8 @@ def _choose_rate(rec: Recording, sensor: SensorInfo, t_ns: np.ndarray, seq: np.n
 
 def from_recording(rec: Recording, sensor: int | str | SensorInfo, *,
                    policy: GapPolicy = "aware", rate_hz: float | None = None,
-                   unit: str | None = None, min_samples: int = 3) -> Series:
+                   unit: str | None = None, min_samples: int = 3,
+                   columns: dict[str, np.ndarray] | None = None) -> Series:
     """One sensor of a recording as a :class:`Series`.
 
     Parameters
@@ -379,6 +386,10 @@ def from_recording(rec: Recording, sensor: int | str | SensorInfo, *,
         default the descriptor's SI unit.
     min_samples : int
         Fewer recorded samples than this is an error.
+    columns : dict of str to ndarray, optional
+        The sensor's columns :data:`SERIES_COLUMNS` if they were already read (with
+        :meth:`Recording.sensor_columns`: one pass for several sensors); else they are read
+        here.
 
     Raises
     ------
@@ -391,15 +402,18 @@ def from_recording(rec: Recording, sensor: int | str | SensorInfo, *,
     s = rec.sensor(sensor)
     label = f"{rec.name}: sensor {s.sensor_id} ({s.chip})"
     out_unit, factor = unit_factor(s.unit, unit)
-    cols = rec.columns(s, ("seq", "t_ns", "raw", "flags"))
-    temps = _temp_records(rec, s)
-    seq, t_ns, raw, flags = cols["seq"], cols["t_ns"], cols["raw"], cols["flags"]
+    cols = columns if columns is not None else rec.columns(s, SERIES_COLUMNS)
+    seq, raw, t_ns, flags = cols["seq"], cols["raw"], cols["t_ns"], cols["flags"]
     if seq.size < min_samples:
         raise SeriesError(f"{label} has {seq.size} samples; too few for this analysis")
+    temps = _temp_records(rec, s)
     notes: list[str] = []
     rate, source = _choose_rate(rec, s, t_ns, seq, flags, rate_hz, notes)
-    t_first_ns, seq_min = int(t_ns[int(np.argmin(seq))]), int(seq.min())
-    del t_ns, flags
+    i_min = int(np.argmin(seq))  # (the first sample but in a file out of seq order)
+    if i_min >= t_ns.size:
+        t_ns = rec.columns(s, ("t_ns",), limit=i_min + 1)["t_ns"]
+    t_first_ns, seq_min = int(t_ns[i_min]), int(seq[i_min])
+    del t_ns, flags, cols
     if seq.size > 1 and not np.all(seq[1:] > seq[:-1]):
         useq, idx = np.unique(seq, return_index=True)
         if useq.size != seq.size:
