@@ -3,8 +3,11 @@
 Inputs (made once, in ``--work``):
 - a 6-axis float64 ``.npy`` (3 h × 800 Hz, seeded white + flicker + rate-random-walk noise from
   :mod:`imulog.simnoise`);
-- a two-chip recording made by the unmodified daemon on the simulated chips
-  (``imusim --virtual-time`` with ``firmware/sim/scenarios/bench-static.ini``).
+- two two-chip recordings of the same length made by the unmodified daemon on the simulated
+  chips (``imusim --virtual-time`` with ``firmware/sim/scenarios/bench-static.ini``): one in
+  timer mode (SAMPLE records only, no DRAIN), one in the daemon's default fifo mode with no INT
+  line wired, so each FIFO is drained on the poll timer (one DRAIN record per drain of each
+  chip, docs/format.md §3.6).
 
 Each command runs in its own subprocess (so its peak RSS, ``ru_maxrss`` of the child, is its own),
 ``--repeat`` times, interleaved; allantools.oadev runs on the same 6-axis array and the same τ grid
@@ -25,6 +28,7 @@ import time
 from pathlib import Path
 
 import numpy as np
+from imulog.reader import Recording
 
 ROOT = Path(__file__).resolve().parents[1]
 FW = ROOT / "firmware" / "build"
@@ -71,7 +75,19 @@ def rss_of(cmd: list[str]) -> float:
     return int(out.split()[-1]) / 1024.0
 
 
-def make_inputs(work: Path, hours: float, rate: float) -> tuple[Path, Path]:
+def make_recording(work: Path, hours: float, rate: float, mode: str) -> Path:
+    """The two-chip recording of ``mode`` (timer or fifo), made once in ``work``."""
+    rec = work / f"bench-2chip-{mode}-{hours:g}h.imlog"
+    if not rec.exists():
+        subprocess.run([str(FW / "imusim"), "--virtual-time", "--scenario",
+                        str(ROOT / "firmware/sim/scenarios/bench-static.ini"), "--",
+                        str(FW / "imulogd"), "--mode", mode, "--rate", f"{rate:g}",
+                        "--duration", f"{hours * 3600:g}", "--quiet", "--out", str(rec)],
+                       check=True, capture_output=True)
+    return rec
+
+
+def make_inputs(work: Path, hours: float, rate: float) -> tuple[Path, Path, Path]:
     from imulog.simnoise import simulate
 
     work.mkdir(parents=True, exist_ok=True)
@@ -83,14 +99,8 @@ def make_inputs(work: Path, hours: float, rate: float) -> tuple[Path, Path]:
             arr[:, k] = simulate(n, rate, N=4.4e-4, B=1e-4, K=2e-6, seed=100 + k)
         arr.flush()
         del arr
-    rec = work / f"bench-2chip-{hours:g}h.imlog"
-    if not rec.exists():
-        subprocess.run([str(FW / "imusim"), "--virtual-time", "--scenario",
-                        str(ROOT / "firmware/sim/scenarios/bench-static.ini"), "--",
-                        str(FW / "imulogd"), "--rate", f"{rate:g}", "--duration",
-                        f"{hours * 3600:g}", "--quiet", "--out", str(rec)],
-                       check=True, capture_output=True)
-    return npy, rec
+    return npy, make_recording(work, hours, rate, "timer"), make_recording(work, hours, rate,
+                                                                            "fifo")
 
 
 def main() -> int:
@@ -103,14 +113,17 @@ def main() -> int:
     ap.add_argument("--out", required=True)
     a = ap.parse_args()
 
-    npy, rec = make_inputs(Path(a.work), a.hours, a.rate)
+    npy, rec, fifo = make_inputs(Path(a.work), a.hours, a.rate)
     imulog = [sys.executable, "-m", "imulog.cli"]
     cmds = {
         "analyze .npy (6 axes)": [*imulog, "analyze", str(npy), "--rate", f"{a.rate:g}",
                                   "--json"],
-        "analyze recording (2 chips)": [*imulog, "analyze", str(rec), "--json"],
-        "info recording": [*imulog, "info", str(rec), "--json"],
-        "jitter recording": [*imulog, "jitter", str(rec), "--json"],
+        "analyze recording (2 chips, timer)": [*imulog, "analyze", str(rec), "--json"],
+        "info recording (timer)": [*imulog, "info", str(rec), "--json"],
+        "jitter recording (timer)": [*imulog, "jitter", str(rec), "--json"],
+        "analyze recording (2 chips, fifo)": [*imulog, "analyze", str(fifo), "--json"],
+        "info recording (fifo)": [*imulog, "info", str(fifo), "--json"],
+        "jitter recording (fifo)": [*imulog, "jitter", str(fifo), "--json"],
     }
     runs: dict[str, list[float]] = {k: [] for k in cmds}
     outs: dict[str, str] = {}
@@ -136,7 +149,9 @@ def main() -> int:
     med = {k: statistics.median(v) for k, v in runs.items()}
     doc = json.loads(outs["analyze .npy (6 axes)"])
     n_tau = len(doc["axes"][0]["adev"]["tau_s"])
-    sizes = {"npy": npy.stat().st_size / 2**20, "rec": rec.stat().st_size / 2**20}
+    fs = Recording(fifo, header_only=True).sensors[0]
+    sizes = {"npy": npy.stat().st_size / 2**20, "timer": rec.stat().st_size / 2**20,
+             "fifo": fifo.stat().st_size / 2**20}
 
     cmd = "make bench  (" + " ".join([os.path.basename(sys.executable), *sys.argv]) + ")"
     lines = [
@@ -146,9 +161,13 @@ def main() -> int:
         "",
         (f"Inputs: a 6-axis float64 `.npy`, {a.hours:g} h × {a.rate:g} Hz "
          f"({int(a.hours * 3600 * a.rate)} samples per axis, {sizes['npy']:.0f} MiB), seeded "
-         "white + flicker + random-walk noise; a two-chip recording of the same length written "
-         "by `imulogd` under `imusim --virtual-time` (bench-static scene, "
-         f"{sizes['rec']:.0f} MiB). τ grid: 10 per decade up to T/4 ({n_tau} τ). Machine: "
+         "white + flicker + random-walk noise; two two-chip recordings of the same length "
+         "written by `imulogd` under `imusim --virtual-time` (bench-static scene): `--mode "
+         f"timer` (SAMPLE records only, {sizes['timer']:.0f} MiB) and `--mode fifo`, the "
+         "daemon's default, with no INT line wired, so the FIFOs are drained on the poll timer "
+         f"(watermark {fs.fifo_watermark}, a drain every {fs.poll_period_ns * 1e-6:g} ms per "
+         f"chip, each with a DRAIN record: {sizes['fifo']:.0f} MiB). τ grid: 10 per decade up "
+         f"to T/4 ({n_tau} τ). Machine: "
          f"{platform.machine()}, {os.cpu_count()} CPUs, Python {platform.python_version()}, "
          f"numpy {np.__version__}. Each command is a fresh process (`python -m imulog.cli ...`,"
          f" start-up and reading included), {a.repeat} runs interleaved; wall-clock medians "
@@ -158,10 +177,12 @@ def main() -> int:
         "| command | median s | runs s | target s | peak RSS MiB | RSS / input size |",
         "|---|---|---|---|---|---|",
     ]
-    targets = {"analyze .npy (6 axes)": "≤ 2.5", "analyze recording (2 chips)": "≤ 2.5",
-               "info recording": "≤ 1", "jitter recording": "≤ 3"}
+    targets = {"analyze .npy (6 axes)": "≤ 2.5", "analyze recording (2 chips, timer)": "≤ 2.5",
+               "info recording (timer)": "≤ 1", "jitter recording (timer)": "≤ 3",
+               "analyze recording (2 chips, fifo)": "≤ 2.5", "info recording (fifo)": "",
+               "jitter recording (fifo)": ""}
     for k in cmds:
-        size = sizes["npy"] if ".npy" in k else sizes["rec"]
+        size = sizes["npy" if ".npy" in k else "fifo" if "fifo" in k else "timer"]
         lines.append(f"| {k} | {med[k]:.2f} | {', '.join(f'{t:.2f}' for t in runs[k])} | "
                      f"{targets[k]} | {rss[k]:.0f} | {rss[k] / size:.2f} |")
     ip = statistics.median(inproc)

@@ -41,6 +41,7 @@ __all__ = [
 ]
 
 _BLOCK_HEAD = struct.Struct("<8sIHHIIII")
+_PAYLOAD_LEN = struct.Struct("<I")
 _POPULATE = getattr(mmap, "MAP_POPULATE", 0)
 #: Where the platform has it: tells the kernel that mapped pages already read are not needed
 #: for now, so they leave this process's resident set (they stay in the page cache, and a later
@@ -310,6 +311,7 @@ _BUCKET = 64
 #: Bytes per step of the sync-marker search.
 _SCAN_CHUNK = 1 << 22
 _SYNC_ARR = np.frombuffer(F.SYNC, dtype=np.uint8)
+_SYNC_U64 = np.frombuffer(F.SYNC, dtype="<u8")[0]
 _U32 = np.uint32(0xFFFFFFFF)
 
 # Block header fields: (name, byte offset in the header, dtype).
@@ -765,15 +767,7 @@ class Recording:
         n = starts.size
         if n == 0:
             return np.zeros(0, bool), np.zeros(0, np.uint32)
-        if n <= 64:  # few blocks: zlib per header is cheaper than 20 vectorised steps
-            raw = self._raw
-            c = np.array([zlib.crc32(raw[p + 8 : p + 28]) for p in starts.tolist()],
-                         dtype=np.uint32) ^ _U32
-        else:
-            c = np.full(n, _U32, dtype=np.uint32)
-            for j in range(8, 28):
-                c = F.CRC_TABLE[(c ^ self._buf[starts + j]) & np.uint32(0xFF)] ^ (c >> np.uint32(8))
-        self.crc_bytes += 20 * n
+        c = self._header_registers(starts)
         plen = self._at("<u4", starts + 20).astype(np.int64)
         s = starts + F.BLOCK_HEADER_LEN
         e = s + plen
@@ -786,6 +780,36 @@ class Recording:
         crc = v ^ r[np.searchsorted(pos, e)] ^ _U32
         return crc == self._at("<u4", starts + 28), crc
 
+    def _header_registers(self, starts: np.ndarray) -> np.ndarray:
+        """CRC-32 registers (before the final XOR) after bytes [8, 28) of the block headers at
+        ``starts`` (uint32)."""
+        n = starts.size
+        self.crc_bytes += 20 * n
+        if n <= 64:  # few blocks: zlib per header is cheaper than 20 vectorised steps
+            raw = self._raw
+            return np.array([zlib.crc32(raw[p + 8 : p + 28]) for p in starts.tolist()],
+                            dtype=np.uint32) ^ _U32
+        c = np.full(n, _U32, dtype=np.uint32)
+        for j in range(8, 28):
+            c = F.CRC_TABLE[(c ^ self._buf[starts + j]) & np.uint32(0xFF)] ^ (c >> np.uint32(8))
+        return c
+
+    def _crc_tiled(self, starts: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """:meth:`_crc_check` of blocks that tile the file (the fast path's chain: no byte in
+        two blocks), one zlib call per payload continuing from its header's CRC."""
+        if starts.size == 0:
+            return np.zeros(0, bool), np.zeros(0, np.uint32)
+        head = (self._header_registers(starts) ^ _U32).tolist()
+        s = starts + F.BLOCK_HEADER_LEN
+        e = s + self._at("<u4", starts + 20).astype(np.int64)
+        mv = memoryview(self._raw)
+        crc32 = zlib.crc32
+        crc = np.array([crc32(mv[a:b], h) for a, b, h in zip(s.tolist(), e.tolist(), head,
+                                                              strict=True)], dtype=np.uint32)
+        mv.release()
+        self.crc_bytes += int((e - s).sum())
+        return crc == self._at("<u4", starts + 28), crc
+
     def _chain(self, start: int) -> tuple[np.ndarray, int] | None:
         """Fast path for an undamaged file: follow block lengths from ``start``.
 
@@ -796,19 +820,22 @@ class Recording:
         raw, size = self._raw, self.size
         pos, starts = start, []
         budget = size // 4096 + 1024
-        unpack = _BLOCK_HEAD.unpack_from
+        unpack = _PAYLOAD_LEN.unpack_from
+        # Follow payload_len alone; every header passed (and the one that runs past the end)
+        # is checked afterwards, all at once: the same headers a step-by-step check would see.
         while size - pos >= F.BLOCK_HEADER_LEN:
-            sync, _, _, rlen, nrec, plen, _, _ = unpack(raw, pos)
-            if (sync != F.SYNC or rlen < 4 or rlen % 4 or nrec < 1 or plen != nrec * rlen
-                    or plen > F.MAX_PAYLOAD):
-                return None
-            end = pos + F.BLOCK_HEADER_LEN + plen
+            end = pos + F.BLOCK_HEADER_LEN + unpack(raw, pos + 20)[0]
             if end > size:
                 break
             starts.append(pos)
             pos = end
             if len(starts) > budget:
                 return None
+        heads = np.array(starts + ([pos] if size - pos >= F.BLOCK_HEADER_LEN else []),
+                         dtype=np.int64)
+        if heads.size and not (self._consistent(heads)[0].all()
+                               and (self._at("<u8", heads) == _SYNC_U64).all()):
+            return None
         tail = -1
         if pos < size:
             if not F.SYNC.startswith(raw[pos : min(pos + 8, size)]):
@@ -816,7 +843,7 @@ class Recording:
             if raw.find(F.SYNC, pos + 1) >= 0:
                 return None
             tail = pos
-        return np.array(starts, dtype=np.int64), tail
+        return heads[: len(starts)], tail
 
     def _parse_blocks(self) -> None:
         size, hl = self.size, self.header.header_len
@@ -824,7 +851,7 @@ class Recording:
         valid = None
         if chain is not None:
             cand, tail = chain
-            ok, calc = self._crc_check(cand)
+            ok, calc = self._crc_tiled(cand)
             if ok.all():
                 valid = cand
                 self._computed = (cand, calc)
