@@ -448,9 +448,11 @@ class Recording:
         self._sync_cum: np.ndarray | None = None
         self._last_sync = -1
         if not header_only:
+            # The parse reads every page. They stay resident for the reads that follow: the
+            # bulk of them (SAMPLE columns, summary) lets each chunk's pages go once copied, so
+            # a page is not released here only to be faulted in again by the next read.
             self._parse_blocks()
             self._keep_sparse()
-            self._release(0, self.size)  # parsed: its pages need not stay resident
 
     # ------------------------------------------------------------------ header
     def _fail(self, what: str) -> RecordingError:
@@ -990,23 +992,25 @@ class Recording:
         return out, sids
 
     def _field_chunks(self, blocks: tuple[np.ndarray, np.ndarray, np.ndarray], at: int,
-                      dtype: str) -> Iterator[tuple[int, int, np.ndarray]]:
+                      dtype: str, release: bool = True
+                      ) -> Iterator[tuple[int, int, np.ndarray]]:
         """One field of :meth:`_fields_chunks`: yield (b0, b1, values)."""
-        for b0, b1, (v,) in self._fields_chunks(blocks, ((at, dtype),)):
+        for b0, b1, (v,) in self._fields_chunks(blocks, ((at, dtype),), release):
             yield b0, b1, v
 
     def _fields_chunks(self, blocks: tuple[np.ndarray, np.ndarray, np.ndarray],
-                       fields: Sequence[tuple[int, str]]
+                       fields: Sequence[tuple[int, str]], release: bool = True
                        ) -> Iterator[tuple[int, int, list[np.ndarray]]]:
         """Yield (b0, b1, values): for each (byte offset, dtype) of ``fields``, that field of
         every record of blocks b0..b1-1, in file order, about ``_CHUNK_RECORDS`` records at a
-        time (:meth:`_chunk_fields`); each chunk's pages leave the resident set once it is
-        read (also when the caller stops early)."""
+        time (:meth:`_chunk_fields`); with ``release``, each chunk's pages leave the resident
+        set once it is read (also when the caller stops early)."""
         for b0, b1, cum in self._block_chunks(blocks[1]):
             try:
                 yield b0, b1, self._chunk_fields(blocks, b0, b1, cum, fields)
             finally:
-                self._release_blocks(blocks, b0, b1)
+                if release:
+                    self._release_blocks(blocks, b0, b1)
 
     def _chunk_fields(self, blocks: tuple[np.ndarray, np.ndarray, np.ndarray], b0: int,
                       b1: int, cum: np.ndarray, fields: Sequence[tuple[int, str]]
@@ -1178,28 +1182,36 @@ class Recording:
                 continue
             n = int(self._sid.get(t, np.empty(0)).size)
             if n and n * F.RECORD_TYPES[t][1].itemsize <= self.size // 64:
-                self._all(t)
+                self._all(t, release=False)
 
     # ------------------------------------------------------------------ access
-    def _all(self, rtype: int) -> np.ndarray:
+    def _all(self, rtype: int, release: bool = True) -> np.ndarray:
         """All records of a type, packed to the known dtype, in file order (one copy)."""
         if rtype not in self._cache:
-            self._cache[rtype] = self._gather_records(rtype, None)
+            self._cache[rtype] = self._gather_records(rtype, None, release=release)
         return self._cache[rtype]
 
-    def _gather_records(self, rtype: int, sid: int | None, limit: int | None = None) -> np.ndarray:
-        """Records of one type (one sensor's, or all), in file order; the first ``limit``."""
+    def _gather_records(self, rtype: int, sid: int | None, limit: int | None = None,
+                        release: bool = True) -> np.ndarray:
+        """Records of one type (one sensor's, or all), in file order; the first ``limit`` (the
+        blocks after the one that holds the last of them are not read). ``release``: let the
+        pages read leave the resident set."""
         known = F.RECORD_TYPES[rtype][1]
         ids = self._sid.get(rtype, np.empty(0, np.uint8))
-        n = ids.size if sid is None else int(np.count_nonzero(ids == sid))
+        where = None if sid is None else np.flatnonzero(ids == sid)
+        n = ids.size if where is None else where.size
         if limit is not None:
             n = min(n, max(0, int(limit)))
         out = np.empty(n, dtype=known)
+        if n == 0:
+            return out
+        blocks = self._blocks[rtype]
+        last = n - 1 if where is None else int(where[n - 1])  # the last record to read
+        nb = int(np.searchsorted(np.cumsum(blocks[1]), last, side="right")) + 1
+        blocks = (blocks[0][:nb], blocks[1][:nb], blocks[2][:nb])
         flat = out.view(f"V{known.itemsize}")
         k, a = 0, 0
-        for _, _, v in self._field_chunks(self._blocks[rtype], 0, f"V{known.itemsize}"):
-            if k >= n:
-                break
+        for _, _, v in self._field_chunks(blocks, 0, f"V{known.itemsize}", release):
             m = v.size
             if sid is not None:
                 v = v[ids[a : a + m] == sid]
