@@ -978,7 +978,7 @@ class Recording:
         sids = np.empty(int(nrec.sum()), np.uint8)
         mask = np.uint32(0xFFFF00FF)
         a = 0
-        for b0, b1, word in self._field_chunks(blocks, 0, "<u4"):
+        for b0, b1, word in self._field_chunks(blocks, 0, "<u4", release=False):
             n, rl = nrec[b0:b1], rlen[b0:b1]
             if np.all(rl == rl[0]):
                 bad = (word & mask) != np.uint32(rtype | (int(rl[0]) << 16))

@@ -279,12 +279,13 @@ def drain_edges(drains: np.ndarray, watermark: int, gaps: np.ndarray | None,
     None when there are fewer than four."""
     if watermark < 1 or kept.size < 2:
         return None
-    d = drains[kept]
-    t_edge = d["t_edge_ns"].astype(np.int64)
-    prev_end = np.concatenate(([np.iinfo(np.int64).min],
-                               drains["t_read_end_ns"].astype(np.int64)[kept[1:] - 1]))
-    ok = (((d["flags"] & 2) != 0) & (d["fifo_count"].astype(np.int64) >= watermark)
-          & (t_edge > prev_end) & (t_edge <= d["t_read_start_ns"].astype(np.int64)))
+    def at(name: str, idx: np.ndarray) -> np.ndarray:  # one field of some drains, int64
+        return drains[name][idx].astype(np.int64)
+
+    t_edge = at("t_edge_ns", kept)
+    prev_end = np.concatenate(([np.iinfo(np.int64).min], at("t_read_end_ns", kept[1:] - 1)))
+    ok = (((at("flags", kept) & 2) != 0) & (at("fifo_count", kept) >= watermark)
+          & (t_edge > prev_end) & (t_edge <= at("t_read_start_ns", kept)))
     if int(ok.sum()) < 4:
         return None
     seq_first = drains["seq_first"].astype(np.int64)
@@ -409,12 +410,13 @@ def from_recording(rec: Recording, sensor: int | str | SensorInfo, *,
     temps = _temp_records(rec, s)
     notes: list[str] = []
     rate, source = _choose_rate(rec, s, t_ns, seq, flags, rate_hz, notes)
-    i_min = int(np.argmin(seq))  # (the first sample but in a file out of seq order)
+    increasing = seq.size < 2 or bool(np.all(seq[1:] > seq[:-1]))
+    i_min = 0 if increasing else int(np.argmin(seq))
     if i_min >= t_ns.size:
         t_ns = rec.columns(s, ("t_ns",), limit=i_min + 1)["t_ns"]
     t_first_ns, seq_min = int(t_ns[i_min]), int(seq[i_min])
     del t_ns, flags, cols
-    if seq.size > 1 and not np.all(seq[1:] > seq[:-1]):
+    if not increasing:
         useq, idx = np.unique(seq, return_index=True)
         if useq.size != seq.size:
             notes.append(f"samples ordered by seq; {seq.size - useq.size} duplicate seq(s) "
@@ -426,7 +428,9 @@ def from_recording(rec: Recording, sensor: int | str | SensorInfo, *,
     axes = tuple(c.lower() for c in s.axis_order[:n_axes]) if len(s.axis_order) >= n_axes \
         else tuple(f"a{k}" for k in range(n_axes))
     scale = s.scale * factor * np.asarray(s.axis_sign[:n_axes], dtype=np.float64)
-    runs = runs_from_seq(seq)
+    # seq increases strictly here: a span of exactly its size is one run (no diff to take)
+    runs = np.array([[0, seq.size]], dtype=np.int64) if int(seq[-1] - seq[0]) == seq.size - 1 \
+        else runs_from_seq(seq)
     recorded = int(seq.size)
     missing = int(seq[-1] - seq[0] + 1 - recorded)
     seq_runs = np.column_stack((seq[runs[:, 0]], seq[runs[:, 1] - 1] + 1)).astype(np.int64)
