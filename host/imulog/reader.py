@@ -4,10 +4,14 @@ The file is memory-mapped and untrusted. The constructor finds the blocks (forma
 rules 1-9) with vectorised numpy work over arrays of block offsets: a fast path follows block
 lengths; after damage every sync marker is screened at once (header consistency before any
 CRC), and all candidate CRCs are checked together from one zlib pass over the file with the
-CRC-combine identity, so overlapping claims never re-read a payload. Records stay in the map;
-:meth:`Recording.columns` gathers the requested fields of one sensor's samples with one copy
-each (the known prefix of longer records of a later minor version); :meth:`Recording.summary`
-streams the counts ``imulog info`` shows. Damage is reported in
+CRC-combine identity, so overlapping claims never re-read a payload (an undamaged file's
+blocks tile it: their CRCs are checked one by one). Records stay in the map;
+:meth:`Recording.columns` copies out the requested fields of one sensor's samples (the known
+prefix of longer records of a later minor version), :meth:`Recording.sensor_columns` those of
+several sensors from one pass, each field optionally only for the first samples;
+:meth:`Recording.summary` streams the counts ``imulog info`` shows. The few records of the
+sparse types (TEMP, GAP, EVENT, END) are copied out during the parse. The parse reads in every
+page of the map; the SAMPLE reads let each chunk's pages go once copied. Damage is reported in
 :attr:`Recording.problems`, never raised; only a file that is not a recording, or whose header
 cannot be trusted or names impossible values, raises :class:`RecordingError`.
 """

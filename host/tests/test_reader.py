@@ -370,6 +370,81 @@ def test_columns_summary_and_both_copy_paths(monkeypatch):
         rec(b).columns(0, ("nope",))
 
 
+def test_sensor_columns_one_pass_per_field_limits_and_early_stop(monkeypatch):
+    """sensor_columns() gives every sensor's columns() from one pass; a field wanted only for
+    the first samples (or a limit) stops the reading once every sensor has them."""
+    import imulog.reader as R
+
+    m = W.Writer([W.GYRO, W.ACCEL])  # the sensors' records interleaved in runs, as in fifo mode
+    pattern = [0] * 5 + [1] * 4 + [0] * 6 + [1] * 5
+    for k in range(40):
+        m.add(1, [W.sample(sid, 100 * k + i, 10 * k + i, (k, -i, sid), flags=(k + i) % 8)
+                  for i, sid in enumerate(pattern)])
+    fields = ("seq", "t_mono_ns", "raw", "flags")
+    calls = []
+    orig = R.Recording._chunk_fields
+
+    def counting(self, blocks, b0, b1, cum, reads):
+        calls.append((b0, b1, tuple(at for at, _ in reads)))
+        return orig(self, blocks, b0, b1, cum, reads)
+
+    for slice_min, chunk in ((16, 1 << 20), (1, 7), (10**9, 5)):
+        monkeypatch.setattr(R, "_SLICE_MIN_RECORDS", slice_min)
+        monkeypatch.setattr(R, "_CHUNK_RECORDS", chunk)
+        r = rec(m.bytes())
+        full = {sid: r.columns(sid, fields) for sid in (0, 1)}
+        both = r.sensor_columns((1, "gyro", 0), fields)
+        assert list(both) == [1, 0]
+        for sid in (0, 1):
+            assert list(both[sid]) == list(fields)
+            for f in fields:
+                assert both[sid][f].dtype == full[sid][f].dtype
+                assert np.array_equal(both[sid][f], full[sid][f]), (sid, f)
+        heads = r.sensor_columns((0, 1), {"seq": None, "raw": None, "t_ns": 7, "flags": 3})
+        capped = r.sensor_columns((0, 1), {"seq": None, "t_ns": 7}, limit=5)
+        for sid in (0, 1):
+            h = heads[sid]
+            assert np.array_equal(h["seq"], full[sid]["seq"])
+            assert np.array_equal(h["raw"], full[sid]["raw"])
+            assert np.array_equal(h["t_ns"], full[sid]["t_mono_ns"][:7])
+            assert np.array_equal(h["flags"], full[sid]["flags"][:3])
+            assert np.array_equal(capped[sid]["seq"], full[sid]["seq"][:5])
+            assert np.array_equal(capped[sid]["t_ns"], full[sid]["t_mono_ns"][:5])
+            assert r.columns(sid, ("raw", "seq"), limit=0)["raw"].shape == (0, 3)
+            assert np.array_equal(r.columns(sid, ("seq",), limit=10**9)["seq"],
+                                  full[sid]["seq"])
+        calls.clear()
+        monkeypatch.setattr(R.Recording, "_chunk_fields", counting)
+        r.sensor_columns((0, 1), ("t_ns",), limit=6)
+        assert len(calls) == 1  # the first block (11 + 9 records) holds 6 of each: read alone
+        calls.clear()
+        r.sensor_columns((0, 1), {"seq": None, "t_ns": 6})
+        assert calls[0][2] == (4, 8) and all(reads == (4,) for _, _, reads in calls[1:])
+        assert len(calls) == (1 if chunk > 800 else 40)
+        monkeypatch.setattr(R.Recording, "_chunk_fields", orig)
+    with pytest.raises(KeyError, match="no sample field"):
+        rec(m.bytes()).sensor_columns((0,), {"seq": None, "nope": 3})
+
+
+def test_limited_record_reads_are_the_first_records(monkeypatch):
+    """drains(sensor, limit) = drains(sensor)[:limit], whatever the chunking."""
+    import imulog.reader as R
+
+    w = W.Writer([W.GYRO, W.ACCEL], minor=1, file_id=7)
+    for k in range(30):
+        w.add(6, [W.drain(sid, 10 * k, 5, 5, 0, 1000 * k + sid, 1000 * k + 50, 0)
+                  for sid in ([0, 1, 1] if k % 2 else [1, 0])], file_tag=7)
+    for slice_min, chunk in ((16, 1 << 20), (1, 4), (10**9, 3)):
+        monkeypatch.setattr(R, "_SLICE_MIN_RECORDS", slice_min)
+        monkeypatch.setattr(R, "_CHUNK_RECORDS", chunk)
+        r = rec(w.bytes())
+        for sid in (0, 1):
+            every = r.drains(sid)
+            assert every.size == (30 if sid == 0 else 45)
+            for k in (0, 1, 2, 7, every.size - 1, every.size, every.size + 3):
+                assert np.array_equal(r.drains(sid, limit=k), every[:k]), (sid, k)
+
+
 def test_events_limit_and_ends_last_wins():
     w = W.Writer([W.GYRO])
     w.add(5, [W.event(0xFF, 1 + k % 5, k, f"e{k}") for k in range(30)])

@@ -102,3 +102,29 @@ def test_cli_reads_a_set(seg_dir, capsys):
     assert main(["allan", str(seg_dir), "--json", "--taus", "0.01,0.02"]) == 0
     capsys.readouterr()
     assert main(["analyze", *files, "--json"]) == 0
+
+
+def test_set_columns_with_limits_read_only_the_segments_needed(seg_dir, monkeypatch):
+    s = open_set(seg_dir)
+    full = {sid: s.columns(sid, ("seq", "t_ns", "raw")) for sid in (0, 1)}
+    assert full[0]["seq"].tolist() == list(range(300))
+    read = []
+    orig = Recording.sensor_columns
+
+    def counting(self, *a, **k):
+        read.append(self.header.segment_index)
+        return orig(self, *a, **k)
+
+    monkeypatch.setattr(Recording, "sensor_columns", counting)
+    heads = s.sensor_columns((0, 1), {"seq": None, "raw": None, "t_ns": 150})
+    assert read == [0, 1, 2]
+    for sid in (0, 1):
+        assert heads[sid]["seq"].tolist() == full[sid]["seq"].tolist()
+        assert (heads[sid]["raw"] == full[sid]["raw"]).all()
+        assert heads[sid]["t_ns"].tolist() == full[sid]["t_ns"][:150].tolist()
+    read.clear()
+    first = s.sensor_columns((1,), ("seq", "t_ns"), limit=200)
+    assert read == [0, 1]  # the third segment is not read
+    assert first[1]["seq"].tolist() == list(range(200))
+    assert s.columns(0, ("seq",), limit=0)["seq"].size == 0
+    assert s.sensor_columns((), ("seq",)) == {}

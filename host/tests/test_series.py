@@ -102,3 +102,28 @@ def test_too_few_and_from_array():
     assert s.n == 10 and s.axes == ("col0", "col1") and s.values.dtype == np.float32
     with pytest.raises(SeriesError, match="rate"):
         from_array(np.ones(10), float("nan"), label="x")
+
+
+def test_preread_columns_and_a_first_sample_past_the_stamps_read(tmp_path):
+    """from_recording(columns=...) gives what it reads itself; when the smallest seq lies past
+    the stamps given (a file out of seq order), its stamp is read from the file."""
+    from imulog.series import SERIES_COLUMNS
+
+    seq = np.concatenate([np.arange(10, 500), np.arange(0, 10), np.arange(500, 900)])
+    w = W.Writer([W.GYRO])
+    w.add(1, [W.sample(0, int(q), 1_000_000_000 + int(q) * 5_000_000, (int(q) % 7, 1, -1))
+              for q in seq])
+    w.add(3, [W.temp(0, 25 + k, 1_000_000_000 + k * 1_000_000_000) for k in range(4)])
+    p = tmp_path / "o.imlog"
+    p.write_bytes(w.bytes())
+    rec = Recording(str(p))
+    own = from_recording(rec, 0, rate_hz=200.0)
+    cols = rec.sensor_columns((0,), SERIES_COLUMNS)[0]
+    given = from_recording(rec, 0, rate_hz=200.0, columns=cols)
+    heads = {**cols, "t_ns": cols["t_ns"][:3], "flags": cols["flags"][:3]}
+    short = from_recording(rec, 0, rate_hz=200.0, columns=heads)
+    for s in (given, short):
+        assert np.array_equal(s.values, own.values) and np.array_equal(s.runs, own.runs)
+        assert s.notes == own.notes and s.seq_first == own.seq_first == 0
+        assert np.array_equal(s.temperature.t_s, own.temperature.t_s)
+    assert own.temperature.t_s[0] == pytest.approx(0.0)  # seq 0's stamp: 1 s, the first TEMP
