@@ -55,6 +55,20 @@ print(time.perf_counter() - t)
 """
 
 
+# The fifo recording's analyze, inside the process: reading alone (load_series), then the whole
+# analyze_report (reading again, the analysis, the validity checks).
+SPLIT = """
+import sys, time
+from imulog.cliutil import load_series
+from imulog.cmd_analyze import analyze_report
+t = time.perf_counter()
+load_series(sys.argv[1], sensor=None, rate_hz=None, unit=None, gaps="aware")
+t1 = time.perf_counter()
+analyze_report(sys.argv[1])
+print(t1 - t, time.perf_counter() - t1)
+"""
+
+
 def child(cmd: list[str]) -> tuple[float, str]:
     """Run ``cmd``; (wall s, stdout)."""
     t = time.perf_counter()
@@ -140,6 +154,11 @@ def main() -> int:
         p = subprocess.run([sys.executable, "-c", INPROC, str(npy), f"{a.rate:g}"],
                            capture_output=True, text=True, check=True)
         inproc.append(float(p.stdout.split()[-1]))
+    split: list[tuple[float, float]] = []
+    for _ in range(a.repeat):
+        p = subprocess.run([sys.executable, "-c", SPLIT, str(fifo)], capture_output=True,
+                           text=True, check=True)
+        split.append(tuple(float(v) for v in p.stdout.split()[-2:]))  # type: ignore[misc]
     at_runs: list[float] = []
     if not a.no_allantools:
         for _ in range(max(1, a.repeat // 3)):
@@ -188,6 +207,12 @@ def main() -> int:
     ip = statistics.median(inproc)
     lines.append(f"| `analyze_report()` of the .npy, inside the process | {ip:.2f} | "
                  f"{', '.join(f'{t:.2f}' for t in inproc)} | | | |")
+    rd = statistics.median(v[0] for v in split)
+    tot = statistics.median(v[1] for v in split)
+    lines.append(f"| `analyze_report()` of the fifo recording, inside the process | {tot:.2f} | "
+                 f"{', '.join(f'{v[1]:.2f}' for v in split)} | | | |")
+    lines.append(f"| of which reading it (`load_series()` alone) | {rd:.2f} | "
+                 f"{', '.join(f'{v[0]:.2f}' for v in split)} | | | |")
     if at_runs:
         at = statistics.median(at_runs)
         lines.append(f"| allantools.oadev, same 6 axes and τ grid (ADEV only) | {at:.2f} | "

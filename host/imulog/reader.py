@@ -301,8 +301,10 @@ class SensorSummary:
 
 #: At most this many problems are kept in :attr:`Recording.problems` (then one ``truncated``).
 MAX_PROBLEMS = 1000
-#: Records gathered per step when building columns (bounds temporary memory).
-_CHUNK_RECORDS = 1 << 20
+#: Records gathered per step when building columns (bounds temporary memory; a step's arrays,
+#: a few MB, stay in the CPU cache between the copy out of the file and the split by sensor:
+#: 2-3x faster than steps of 2^20 records).
+_CHUNK_RECORDS = 1 << 17
 #: Blocks averaging at least this many records are copied as slices, not gathered.
 _SLICE_MIN_RECORDS = 16
 #: Offsets of prefix CRC registers closer than this on average use the vectorised path.
