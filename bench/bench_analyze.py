@@ -55,17 +55,21 @@ print(time.perf_counter() - t)
 """
 
 
-# The fifo recording's analyze, inside the process: reading alone (load_series), then the whole
-# analyze_report (reading again, the analysis, the validity checks).
-SPLIT = """
+# A recording's analyze_report() inside the process, and its reading alone (what
+# analyze_report does first).
+INPROC_REC = """
 import sys, time
-from imulog.cliutil import load_series
 from imulog.cmd_analyze import analyze_report
 t = time.perf_counter()
-load_series(sys.argv[1], sensor=None, rate_hz=None, unit=None, gaps="aware")
-t1 = time.perf_counter()
 analyze_report(sys.argv[1])
-print(t1 - t, time.perf_counter() - t1)
+print(time.perf_counter() - t)
+"""
+READING = """
+import sys, time
+from imulog.cliutil import load_series
+t = time.perf_counter()
+load_series(sys.argv[1], sensor=None, rate_hz=None, unit=None, gaps="aware")
+print(time.perf_counter() - t)
 """
 
 
@@ -154,11 +158,13 @@ def main() -> int:
         p = subprocess.run([sys.executable, "-c", INPROC, str(npy), f"{a.rate:g}"],
                            capture_output=True, text=True, check=True)
         inproc.append(float(p.stdout.split()[-1]))
-    split: list[tuple[float, float]] = []
+    split: list[tuple[float, float]] = []  # (reading, whole analyze_report), separate processes
     for _ in range(a.repeat):
-        p = subprocess.run([sys.executable, "-c", SPLIT, str(fifo)], capture_output=True,
-                           text=True, check=True)
-        split.append(tuple(float(v) for v in p.stdout.split()[-2:]))  # type: ignore[misc]
+        t_read, t_all = (float(subprocess.run([sys.executable, "-c", code, str(fifo)],
+                                              capture_output=True, text=True,
+                                              check=True).stdout.split()[-1])
+                         for code in (READING, INPROC_REC))
+        split.append((t_read, t_all))
     at_runs: list[float] = []
     if not a.no_allantools:
         for _ in range(max(1, a.repeat // 3)):
