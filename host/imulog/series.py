@@ -37,6 +37,7 @@ from .jitter import RateFit, fit_rate, fit_rate_brackets
 from .reader import Recording, SensorInfo, _unwrap_inplace
 
 __all__ = [
+    "SERIES_COLUMNS",
     "GapPolicy",
     "Series",
     "SeriesError",
@@ -56,6 +57,11 @@ GapPolicy = Literal["aware", "longest", "interpolate"]
 #: hundreds of MB. ``imulog jitter`` fits the whole record.
 RATE_FIT_SAMPLES = 1 << 20
 GAP_POLICIES: tuple[str, ...] = ("aware", "longest", "interpolate")
+#: The sample columns :func:`from_recording` reads (its ``columns`` argument), as fields of
+#: :meth:`imulog.reader.Recording.sensor_columns`: seq and raw whole, the stamps and flags only
+#: as far as the rate fit reads them.
+SERIES_COLUMNS: dict[str, int | None] = {"seq": None, "raw": None, "t_ns": RATE_FIT_SAMPLES,
+                                         "flags": RATE_FIT_SAMPLES}
 
 #: Units a sensor's series can be given in, per descriptor SI unit: name → factor from SI.
 UNITS: dict[str, dict[str, float]] = {
@@ -273,12 +279,13 @@ def drain_edges(drains: np.ndarray, watermark: int, gaps: np.ndarray | None,
     None when there are fewer than four."""
     if watermark < 1 or kept.size < 2:
         return None
-    d = drains[kept]
-    t_edge = d["t_edge_ns"].astype(np.int64)
-    prev_end = np.concatenate(([np.iinfo(np.int64).min],
-                               drains["t_read_end_ns"].astype(np.int64)[kept[1:] - 1]))
-    ok = (((d["flags"] & 2) != 0) & (d["fifo_count"].astype(np.int64) >= watermark)
-          & (t_edge > prev_end) & (t_edge <= d["t_read_start_ns"].astype(np.int64)))
+    def at(name: str, idx: np.ndarray) -> np.ndarray:  # one field of some drains, int64
+        return drains[name][idx].astype(np.int64)
+
+    t_edge = at("t_edge_ns", kept)
+    prev_end = np.concatenate(([np.iinfo(np.int64).min], at("t_read_end_ns", kept[1:] - 1)))
+    ok = (((at("flags", kept) & 2) != 0) & (at("fifo_count", kept) >= watermark)
+          & (t_edge > prev_end) & (t_edge <= at("t_read_start_ns", kept)))
     if int(ok.sum()) < 4:
         return None
     seq_first = drains["seq_first"].astype(np.int64)
@@ -363,7 +370,8 @@ def _choose_rate(rec: Recording, sensor: SensorInfo, t_ns: np.ndarray, seq: np.n
 
 def from_recording(rec: Recording, sensor: int | str | SensorInfo, *,
                    policy: GapPolicy = "aware", rate_hz: float | None = None,
-                   unit: str | None = None, min_samples: int = 3) -> Series:
+                   unit: str | None = None, min_samples: int = 3,
+                   columns: dict[str, np.ndarray] | None = None) -> Series:
     """One sensor of a recording as a :class:`Series`.
 
     Parameters
@@ -381,6 +389,10 @@ def from_recording(rec: Recording, sensor: int | str | SensorInfo, *,
         default the descriptor's SI unit.
     min_samples : int
         Fewer recorded samples than this is an error.
+    columns : dict of str to ndarray, optional
+        The sensor's columns :data:`SERIES_COLUMNS` if they were already read (with
+        :meth:`Recording.sensor_columns`: one pass for several sensors); else they are read
+        here.
 
     Raises
     ------
@@ -393,16 +405,20 @@ def from_recording(rec: Recording, sensor: int | str | SensorInfo, *,
     s = rec.sensor(sensor)
     label = f"{rec.name}: sensor {s.sensor_id} ({s.chip})"
     out_unit, factor = unit_factor(s.unit, unit)
-    cols = rec.columns(s, ("seq", "t_ns", "raw", "flags"))
-    temps = _temp_records(rec, s)
-    seq, t_ns, raw, flags = cols["seq"], cols["t_ns"], cols["raw"], cols["flags"]
+    cols = columns if columns is not None else rec.columns(s, SERIES_COLUMNS)
+    seq, raw, t_ns, flags = cols["seq"], cols["raw"], cols["t_ns"], cols["flags"]
     if seq.size < min_samples:
         raise SeriesError(f"{label} has {seq.size} samples; too few for this analysis")
+    temps = _temp_records(rec, s)
     notes: list[str] = []
     rate, source = _choose_rate(rec, s, t_ns, seq, flags, rate_hz, notes)
-    t_first_ns, seq_min = int(t_ns[int(np.argmin(seq))]), int(seq.min())
-    del t_ns, flags
-    if seq.size > 1 and not np.all(seq[1:] > seq[:-1]):
+    increasing = seq.size < 2 or bool(np.all(seq[1:] > seq[:-1]))
+    i_min = 0 if increasing else int(np.argmin(seq))
+    if i_min >= t_ns.size:
+        t_ns = rec.columns(s, ("t_ns",), limit=i_min + 1)["t_ns"]
+    t_first_ns, seq_min = int(t_ns[i_min]), int(seq[i_min])
+    del t_ns, flags, cols
+    if not increasing:
         useq, idx = np.unique(seq, return_index=True)
         if useq.size != seq.size:
             notes.append(f"samples ordered by seq; {seq.size - useq.size} duplicate seq(s) "
@@ -414,7 +430,9 @@ def from_recording(rec: Recording, sensor: int | str | SensorInfo, *,
     axes = tuple(c.lower() for c in s.axis_order[:n_axes]) if len(s.axis_order) >= n_axes \
         else tuple(f"a{k}" for k in range(n_axes))
     scale = s.scale * factor * np.asarray(s.axis_sign[:n_axes], dtype=np.float64)
-    runs = runs_from_seq(seq)
+    # seq increases strictly here: a span of exactly its size is one run (no diff to take)
+    runs = np.array([[0, seq.size]], dtype=np.int64) if int(seq[-1] - seq[0]) == seq.size - 1 \
+        else runs_from_seq(seq)
     recorded = int(seq.size)
     missing = int(seq[-1] - seq[0] + 1 - recorded)
     seq_runs = np.column_stack((seq[runs[:, 0]], seq[runs[:, 1] - 1] + 1)).astype(np.int64)
