@@ -12,9 +12,14 @@
 #include "timeutil.h"
 #include "tsfit.h"
 
-/* Samples are stamped this many drains after their own: the fit then has observations on both
- * sides of them (a smoother, not a predictor), at the cost of ~0.1 s latency. */
+/* Samples are stamped up to FIFO_LAG_DRAINS drains after their own, and about FIFO_LAG_S: the
+ * fit then has observations on both sides of them (a smoother, not a predictor). Bounded in
+ * time, not only in drains: at 200 Hz (a drain every 115 ms) 8 drains held samples 0.9 s, so
+ * that they reached the recorder nearly 1 s old and every drain had to be flushed at once to
+ * keep a crash's loss within ~1 s of sample time. At least FIFO_LAG_MIN drains. */
 #define FIFO_LAG_DRAINS 8
+#define FIFO_LAG_MIN 2
+#define FIFO_LAG_S 0.25
 /* Without an INT line the observations are brackets one sample period wide: no stamp before the
  * fit holds this many (5 s of drains at 200 Hz, 0.6 s at 800 Hz). */
 #define FIFO_MIN_BRACKETS 64
@@ -46,6 +51,7 @@ struct fifo_sensor {
 	unsigned int wm;
 	double period_ns;        /* nominal sample period */
 	int64_t drain_ns;        /* timer drain interval: wm periods */
+	unsigned int lag;        /* drains a sample waits before it is stamped (FIFO_LAG_*) */
 	struct tsfit fit;
 	uint32_t seq0;           /* sequence number of run index 0 */
 	int64_t taken;           /* run index of the next sample to take from the FIFO */
@@ -372,10 +378,10 @@ static int drain(struct acq_loop *l, struct fifo_sensor *fs, int64_t now, bool f
 	schedule(fs, now);
 	if (!s->irq && fs->fit.n < FIFO_MIN_BRACKETS)
 		return 0;
-	err = emit(l, fs, fs->drain_no >= FIFO_LAG_DRAINS ? fs->drain_no - FIFO_LAG_DRAINS : 0);
-	/* The stamps just accounted are FIFO_LAG_DRAINS drains old; the chip's data is as recent as
-	 * this burst (for the silence check, which the stamps alone would trip once 8 drains take
-	 * 2 s). */
+	err = emit(l, fs, fs->drain_no >= fs->lag ? fs->drain_no - fs->lag : 0);
+	/* The stamps just accounted are fs->lag drains old; the chip's data is as recent as this
+	 * burst (for the silence check, which the stamps alone would trip once the lag's drains
+	 * take 2 s). */
 	acct_alive(&s->a, latch);
 	return err;
 }
@@ -453,6 +459,9 @@ int acq_fifo_run(const struct acq_params *p, struct acq_outcome *out)
 		fs[i].wm = p->fifo_watermark;
 		fs[i].period_ns = 1e9 / p->sensors[i].a.odr_hz;
 		fs[i].drain_ns = llround(fs[i].wm * fs[i].period_ns);
+		fs[i].lag = (unsigned int)lround(FIFO_LAG_S * 1e9 / (double)fs[i].drain_ns);
+		fs[i].lag = fs[i].lag < FIFO_LAG_MIN ? FIFO_LAG_MIN
+			    : fs[i].lag > FIFO_LAG_DRAINS ? FIFO_LAG_DRAINS : fs[i].lag;
 		p->sensors[i].probe_interval_ns = fs[i].drain_ns;
 		/* Prime: empty the FIFO of what bring-up left in it; seq 0 is the first sample after. */
 		(void)read_fifo_op(fs[i].s, &r);
