@@ -77,13 +77,13 @@ def transfer_target(rate_hz: int, recorded: int) -> tuple[float, str]:
     """The steady-state transactions-per-sample target at a rate, and its reason. 1/16 where
     the 30 ms ride-through leaves a watermark of 16 or more; else (800 Hz: W = 5) the
     ride-through decides and the bound is what drains on time cost: one burst per W samples
-    per chip, the 1/s TEMP read, and each chip's first and last drain (which may hold fewer)
-    over the ``recorded`` samples of both chips."""
+    per chip, the 1/s TEMP read, and per chip its first and last drain (which may hold fewer)
+    and its standby write at the stop, over the ``recorded`` samples of both chips."""
     w = auto_watermark(rate_hz)
     if w >= 16:
         return FIFO_MAX_TRANSFERS_PER_SAMPLE, "1/16"
-    return (1 / w + 1 / (2 * rate_hz) + 4 / max(recorded, 1),
-            f"1/{w} + TEMP + first/last drains (ride-through bound, W = {w})")
+    return (1 / w + 1 / (2 * rate_hz) + 6 / max(recorded, 1),
+            f"1/{w} + TEMP + first/last drains + standby (ride-through bound, W = {w})")
 
 
 @dataclass(frozen=True)
