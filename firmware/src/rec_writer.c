@@ -197,6 +197,20 @@ static void free_chain(struct entry *e)
 	}
 }
 
+/* One queue entry: op, its fd (OP_SWITCH) and a copy of len bytes of data (OP_WRITE); NULL
+ * when out of memory. */
+static struct entry *new_entry(enum op op, int fd, const uint8_t *data, size_t len)
+{
+	struct entry *e = malloc(sizeof(*e) + len);
+
+	if (!e)
+		return NULL;
+	*e = (struct entry){ .op = op, .fd = fd, .len = len };
+	if (len)
+		memcpy(e->data, data, len);
+	return e;
+}
+
 /* Queue entries first..last (a linked chain) holding bytes of writes. */
 static int enqueue(struct rec_writer *w, struct entry *first, struct entry *last, size_t bytes)
 {
@@ -246,39 +260,30 @@ int recw_write(struct rec_writer *w, const uint8_t *const bufs[], const size_t l
 		return recw_error(w);
 	}
 	for (unsigned int i = 0; i <= n; i++) {
-		bool sync = i == n;
 		struct entry *e;
 
-		if (sync && !then_fsync)
+		if (i == n && !then_fsync)
 			break;
-		e = malloc(sizeof(*e) + (sync ? 0 : lens[i]));
+		e = i < n ? new_entry(OP_WRITE, -1, bufs[i], lens[i]) : new_entry(OP_FSYNC, -1, NULL, 0);
 		if (!e) {
 			free_chain(first);
 			return -ENOMEM;
-		}
-		*e = (struct entry){ .op = sync ? OP_FSYNC : OP_WRITE, .len = sync ? 0 : lens[i] };
-		if (!sync) {
-			memcpy(e->data, bufs[i], lens[i]);
-			total += lens[i];
 		}
 		if (last)
 			last->next = e;
 		else
 			first = e;
 		last = e;
+		total += e->len;
 	}
 	return first ? enqueue(w, first, last, total) : 0;
 }
 
 static int queue_op(struct rec_writer *w, enum op op, int fd)
 {
-	struct entry *e = calloc(1, sizeof(*e));
+	struct entry *e = new_entry(op, fd, NULL, 0);
 
-	if (!e)
-		return -ENOMEM;
-	e->op = op;
-	e->fd = fd;
-	return enqueue(w, e, e, 0);
+	return e ? enqueue(w, e, e, 0) : -ENOMEM;
 }
 
 int recw_fsync(struct rec_writer *w)
