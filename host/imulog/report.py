@@ -307,30 +307,35 @@ def _jitter(jit: dict[str, Any], figs: Sequence[Figure]) -> str:
     return "".join(out)
 
 
+def _term_tr(identified: bool, attrs: str, axis: str, label: str, value: str, unit: str,
+             ci68: str, ci95: str, other: str, status: str) -> str:
+    """One row of the terms table (a noise term or the Gauss–Markov bias): axis, term, value,
+    unit, the 68 % and 95 % intervals, the other units, the status; cell texts escaped here."""
+    return (f'<tr class="term {"identified" if identified else "unidentified"}" {attrs}>'
+            f'{_td(axis)}{_td(label)}{_td(value, True, "value")}{_td(unit, cls="unit")}'
+            f'{_td(ci68, True, "ci68")}{_td(ci95, True, "ci95")}{_td(other, cls="other")}'
+            f'{_td(status, cls="status")}</tr>')
+
+
 def _term_row(a: dict[str, Any], k: str) -> str:
     t = a["terms"][k]
     u = a["unit"]
     f, hu = _factor(k, u)
     attrs = (f'data-sensor-id="{_e(a["sensor_id"])}" data-axis="{_e(a["name"])}" '
              f'data-term="{_e(k)}"')
-    label = _td(f"{k} {NAMES[k]}")
+    label = f"{k} {NAMES[k]}"
     if not t["identified"]:
         up = t.get("upper95")
         status = f"not identified: {t['reason']}"
         if up is not None:
             status += f"; 95 % upper limit {fmt_num(up * f)} {hu}"
-        return (f'<tr class="term unidentified" {attrs}>{_td(a["name"])}{label}'
-                f'{_td("–", True, "value")}{_td(hu, cls="unit")}{_td("–", True, "ci68")}'
-                f'{_td("–", True, "ci95")}{_td("–", cls="other")}{_td(status, cls="status")}'
-                "</tr>")
+        return _term_tr(False, attrs, a["name"], label, "–", hu, "–", "–", "–", status)
     forms = eng_forms(k, t["value"], u)
     other = "; ".join(f"{fmt_num(v)} {un}" for v, un in forms[1:])
     where = f" (floor at τ = {fmt_num(t['tau_s'])} s)" if k == "B" and t.get("tau_s") else ""
-    return (f'<tr class="term identified" {attrs}>{_td(a["name"])}{label}'
-            f'{_td(fmt_num(t["value"] * f), True, "value")}{_td(hu, cls="unit")}'
-            f'{_td(fmt_interval(t["ci68"], f), True, "ci68")}'
-            f'{_td(fmt_interval(t["ci95"], f), True, "ci95")}{_td(other, cls="other")}'
-            f'{_td("identified" + where, cls="status")}</tr>')
+    return _term_tr(True, attrs, a["name"], label, fmt_num(t["value"] * f), hu,
+                    fmt_interval(t["ci68"], f), fmt_interval(t["ci95"], f), other,
+                    "identified" + where)
 
 
 def _gm_row(a: dict[str, Any]) -> str:
@@ -340,17 +345,13 @@ def _gm_row(a: dict[str, Any]) -> str:
     sg, tc = gm["sigma"], gm["tau_c"]
     attrs = f'data-sensor-id="{_e(a["sensor_id"])}" data-axis="{_e(a["name"])}" data-term="GM"'
     if not (sg["identified"] and tc["identified"]):
-        return (f'<tr class="term unidentified" {attrs}>{_td(a["name"])}'
-                f'{_td("GM Gauss–Markov bias")}{_td("–", True, "value")}{_td("", cls="unit")}'
-                f'{_td("–", True, "ci68")}{_td("–", True, "ci95")}{_td("–", cls="other")}'
-                f'{_td("not identified: " + str(sg["reason"]), cls="status")}</tr>')
+        return _term_tr(False, attrs, a["name"], "GM Gauss–Markov bias", "–", "", "–", "–", "–",
+                        "not identified: " + str(sg["reason"]))
     f, hu = _factor("B", a["unit"])
     tc_text = f"correlation time {fmt_num(tc['value'])} s, 68 % {fmt_interval(tc['ci68'], 1.0)} s"
-    return (f'<tr class="term identified" {attrs}>{_td(a["name"])}'
-            f'{_td("GM Gauss–Markov bias σ")}{_td(fmt_num(sg["value"] * f), True, "value")}'
-            f'{_td(hu, cls="unit")}{_td(fmt_interval(sg["ci68"], f), True, "ci68")}'
-            f'{_td(fmt_interval(sg["ci95"], f), True, "ci95")}{_td(tc_text, cls="other")}'
-            f'{_td("identified", cls="status")}</tr>')
+    return _term_tr(True, attrs, a["name"], "GM Gauss–Markov bias σ", fmt_num(sg["value"] * f),
+                    hu, fmt_interval(sg["ci68"], f), fmt_interval(sg["ci95"], f), tc_text,
+                    "identified")
 
 
 def _readings_row(a: dict[str, Any]) -> str:
