@@ -35,7 +35,7 @@ from .export import TermNotIdentified
 from .plot import PlotError, check_plot_path
 from .reader import RecordingError
 from .series import SeriesError
-from .validity import STRICT_EXIT, ValidityError
+from .validity import STRICT_EXIT, ValidityError, severity
 
 __all__ = ["InputError", "UsageError", "allan_report", "analyze_report", "info_report",
            "jitter_report", "main"]
@@ -179,7 +179,7 @@ def _run(args: argparse.Namespace) -> None:
         plot(doc, args.plot)
         doc["plot"] = args.plot
     # (set before the output: a reader that closes the pipe early does not hide the failure)
-    warned = [c for c in doc.get("checks") or [] if c.get("severity", "warning") == "warning"]
+    warned = [c for c in doc.get("checks") or [] if severity(c) == "warning"]
     args.strict_failed = bool(getattr(args, "strict", False) and warned)
     _emit_json(doc) if args.json else show(doc)
     if args.strict_failed:

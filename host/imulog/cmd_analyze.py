@@ -22,7 +22,7 @@ from .plot import Curve, Panel, plot_adev
 from .progress import Progress
 from .safe import finite_or_none as _num
 from .simnoise import gm_avar
-from .validity import STATIC_CHECKS, BlockMeans, check_recording
+from .validity import STATIC_CHECKS, BlockMeans, check_recording, severity
 
 __all__ = ["analyze_report", "plot_analyze", "print_analyze"]
 
@@ -139,7 +139,7 @@ def _mark(r: dict[str, Any], a: dict[str, Any]) -> str:
     if a.get("valid", True):
         return ""
     static = any(c["check"] in STATIC_CHECKS and _concern(c, a["sensor"], a["name"])
-                 for c in r.get("checks", []) if c.get("severity", "warning") == "warning")
+                 for c in r.get("checks", []) if severity(c) == "warning")
     return "  (run not static: see warnings)" if static else "  (see warnings)"
 
 
@@ -160,7 +160,7 @@ def print_analyze(r: dict[str, Any]) -> None:
             print(f"  note: {note}")
         for c in r.get("checks", []):
             if c["sensor"] == s["name"]:
-                print(f"  {c.get('severity', 'warning')}: {c['message']}")
+                print(f"  {severity(c)}: {c['message']}")
         for a in (x for x in r["axes"] if x["sensor_id"] == s["sensor_id"]):
             u = a["unit"]
             mark = _mark(r, a)

@@ -55,6 +55,7 @@ __all__ = [
     "normal_limit",
     "repeat_runs",
     "running_excursions",
+    "severity",
     "smooth_temperature",
     "t_limit",
     "temperature_slope",
@@ -150,6 +151,12 @@ class Check:
 
 # ---------------------------------------------------------------------------------------------
 # Limits
+
+def severity(check: dict[str, Any]) -> str:
+    """The severity of a check in its JSON form (:meth:`Check.as_dict`): ``"warning"`` or
+    ``"note"``; a document written before checks carried one holds only warnings."""
+    return str(check.get("severity", "warning"))
+
 
 def normal_limit(alpha: float, n_tests: int) -> float:
     """Two-sided normal limit k for ``n_tests`` tests at a family-wise false-alarm probability
