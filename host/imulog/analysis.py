@@ -219,6 +219,30 @@ MAX_ID_POINTS = 1 << 14
 #: (σ = 0.3: from 0.31 to 0.50 counts), so a white level read from it is the quantiser's, not
 #: the sensor's.
 MIN_NOISE_COUNTS = 0.6
+#: Values of an axis whose GCD is taken first when looking for a quantum coarser than one count
+#: (:func:`output_quantum`): raw chip counts almost always show a step of one count among them,
+#: so the whole column is only read for data that really are coarser.
+QUANTUM_PROBE = 4096
+
+
+def output_quantum(column: np.ndarray) -> int:
+    """The output's effective quantum, counts: the GCD of every sample's difference from the first
+    (1 for a chip's raw counts; k when the values only move in steps of k counts, e.g. an angle
+    output rounded to a coarser step and differenced, or a left-justified register stored
+    unshifted). 0 for a constant column.
+
+    Parameters
+    ----------
+    column : ndarray of integer (L,)
+        One axis' stored samples, counts.
+    """
+    if column.size == 0:
+        return 0
+    first = np.int64(column[0])
+    q = int(np.gcd.reduce(column[:QUANTUM_PROBE].astype(np.int64) - first))
+    if q == 1 or column.size <= QUANTUM_PROBE:
+        return q
+    return int(np.gcd.reduce(column.astype(np.int64) - first))
 
 
 def _edf(alpha: np.ndarray, m: np.ndarray, prun: np.ndarray) -> np.ndarray:
@@ -248,6 +272,34 @@ def _intervals(axes: Sequence[AxisAdev]) -> None:
         at += a.adev.size
 
 
+def _quantiser_notes(name: str, column: np.ndarray, adev0_counts: float) -> list[str]:
+    """Why the short-τ ADEV of an integer rate axis describes its quantiser rather than the
+    sensor, if it does (``adev0_counts``: the ADEV at τ0 in counts, the white noise of one
+    sample).
+
+    With a quantum of one count (the chip's own rounding), the rule is
+    :data:`MIN_NOISE_COUNTS`. With a coarser quantum q (:func:`output_quantum`) the output is
+    re-quantised after the chip: a rounding of the angle to q·τ0 alone, differenced, gives an
+    ADEV at τ0 of q·√(3/12) = 0.5 q when dithered, and without dither its error follows the
+    signal and is not white at all; the noise of one sample must then reach one quantum before
+    N and Q read from the output say anything of the sensor.
+    """
+    q = output_quantum(column)
+    if q <= 1:
+        if adev0_counts >= MIN_NOISE_COUNTS:
+            return []
+        return [f"axis {name}: the noise of one sample is {adev0_counts:.2g} counts, below "
+                f"{MIN_NOISE_COUNTS:g}: the output is rounded noise whose level depends on where "
+                "the bias falls between two counts; N (and the short-τ ADEV) describe the "
+                "rounded output, not the sensor: use a finer range or a faster rate"]
+    if adev0_counts >= q:
+        return []
+    return [f"axis {name}: the values move in steps of {q} counts (a quantiser coarser than the "
+            f"chip's) and the noise of one sample is {adev0_counts / q:.2g} of a step, below one: "
+            "the short-τ ADEV, N and Q describe that quantiser (not white when undithered), not "
+            "the sensor"]
+
+
 def _axis(series: Series, k: int, theta: np.ndarray, mean: float, m: np.ndarray,
           prun: np.ndarray) -> AxisAdev:
     """ADEV, α and EDF of axis k from its phase θ and mean (stored units); the intervals are
@@ -261,13 +313,8 @@ def _axis(series: Series, k: int, theta: np.ndarray, mean: float, m: np.ndarray,
     if np.all(res.adev == 0):
         notes.append(f"axis {name} is constant (below one count): its ADEV is exactly 0")
     elif (np.issubdtype(series.values.dtype, np.integer) and series.input_type == "rate"
-          and res.m.size and res.m[0] == 1 and res.adev[0] < MIN_NOISE_COUNTS):
-        # (the ADEV at τ0 is in stored units, counts, here: the white noise of one sample)
-        notes.append(
-            f"axis {name}: the noise of one sample is {res.adev[0]:.2g} counts, below "
-            f"{MIN_NOISE_COUNTS:g}: the output is rounded noise whose level depends on where "
-            "the bias falls between two counts; N (and the short-τ ADEV) describe the rounded "
-            "output, not the sensor: use a finer range or a faster rate")
+          and res.m.size and res.m[0] == 1):
+        notes += _quantiser_notes(name, series.values[:, k], float(res.adev[0]))
     ad = AxisAdev(name=name, unit=series.unit, tau_s=res.tau_s, m=res.m,
                   adev=res.adev * abs(float(series.scale[k])), n_terms=res.n_terms,
                   alpha=np.asarray(ident.alpha), alpha_direct=np.asarray(ident.direct),

@@ -40,6 +40,7 @@ __all__ = [
     "STRICT_EXIT",
     "BlockMeans",
     "Check",
+    "TempSegments",
     "ValidityError",
     "WindowGrid",
     "WindowMeans",
@@ -51,6 +52,7 @@ __all__ = [
     "check_saturation",
     "check_stuck",
     "check_temperature",
+    "check_temperature_trend",
     "mean_steps",
     "normal_limit",
     "repeat_runs",
@@ -58,16 +60,17 @@ __all__ = [
     "severity",
     "smooth_temperature",
     "t_limit",
+    "temp_segments",
     "temperature_slope",
     "window_grid",
 ]
 
 #: The checks, in the order :func:`check_recording` runs them.
-CHECKS: tuple[str, ...] = ("motion", "temperature", "record_length", "saturation", "stuck_axis",
-                           "bias_step", "gaps")
+CHECKS: tuple[str, ...] = ("motion", "temperature", "temperature_trend", "record_length",
+                           "saturation", "stuck_axis", "bias_step", "gaps")
 #: Static-base checks: a run they flag was not a static, stable bench run.
 STATIC_CHECKS: frozenset[str] = frozenset(
-    {"motion", "temperature", "saturation", "stuck_axis", "bias_step"})
+    {"motion", "temperature", "temperature_trend", "saturation", "stuck_axis", "bias_step"})
 
 #: False-alarm probability of one statistical check on one sensor of a clean static record.
 ALPHA = 1e-3
@@ -638,46 +641,163 @@ def check_bias_step(series: Series, alpha: float = ALPHA, windows: WindowMeans |
     return out
 
 
-def check_temperature(series: Series, alpha: float = ALPHA, windows: WindowMeans | None = None
-                      ) -> list[Check]:
-    """Temperature drift: the bias change the recorded temperature explains (per axis,
-    :func:`temperature_slope` over up to :data:`TEMP_SEGMENTS` segments), when its slope is
-    beyond the Student t limit at ``alpha`` over the axes."""
+@dataclass(frozen=True)
+class TempSegments:
+    """The recorded temperature on the segments the temperature checks regress over: up to
+    :data:`TEMP_SEGMENTS` equal spans of the record, each the mean of the gap-free windows in it
+    (:class:`WindowMeans`).
+
+    Attributes
+    ----------
+    seg : ndarray of int64 (n_windows,)
+        Segment of each window.
+    temp_c : ndarray of float64 (n,)
+        Mean temperature of each segment that holds a window, °C (readings interpolated between
+        their crossings: :func:`smooth_temperature`).
+    t_s : ndarray of float64 (n,)
+        Mean time of those segments, s from the first analysed sample.
+    t_a, t_b : float
+        First and last change of the readings, s (the span the checks name).
+    lo_c, hi_c : float
+        Lowest and highest reading, °C.
+    source : str
+        The temperature's register (:class:`imulog.series.Temperature`).
+    resolution_c : float
+        One count of it, °C.
+    """
+
+    seg: np.ndarray
+    temp_c: np.ndarray
+    t_s: np.ndarray
+    t_a: float
+    t_b: float
+    lo_c: float
+    hi_c: float
+    source: str
+    resolution_c: float
+
+    @property
+    def delta_c(self) -> float:
+        """Range of the readings, °C."""
+        return self.hi_c - self.lo_c
+
+    def means(self, window_means: np.ndarray) -> np.ndarray:
+        """Mean of ``window_means`` over each segment that holds a window."""
+        n = int(self.seg.max()) + 1
+        cnt = np.bincount(self.seg, minlength=n)
+        return np.bincount(self.seg, window_means, n)[cnt > 0] / cnt[cnt > 0]
+
+
+def temp_segments(series: Series, w: WindowMeans) -> TempSegments | None:
+    """The series' temperature on its segments, or None when the series has none, too few
+    windows, or readings that never change by a count inside the record."""
     temp = series.temperature
-    w = windows or WindowMeans(series)
     if temp is None or not w.usable:
-        return []
+        return None
     inside = (temp.t_s >= -1.0) & (temp.t_s <= series.record_s + 1.0)
     tc, ts = temp.temp_c[inside], temp.t_s[inside]
     if tc.size < 2 or float(tc.max() - tc.min()) < temp.resolution_c:
-        return []
+        return None
     n_seg = min(TEMP_SEGMENTS, w.index.size // 2)
     mid = 0.5 * (w.t0 + w.t1)
     seg = np.minimum((mid / series.record_s * n_seg).astype(np.int64), n_seg - 1)
     cnt = np.bincount(seg, minlength=n_seg)
     have = cnt > 0
-    t_seg = np.bincount(seg, smooth_temperature(ts, tc, mid), n_seg)[have] / cnt[have]
     changed = np.flatnonzero(tc != tc[0])
-    t_a = float(ts[max(int(changed[0]) - 1, 0)])
-    t_b = float(ts[min(int(np.flatnonzero(tc != tc[-1])[-1]) + 1, tc.size - 1)])
-    d_temp = float(tc.max() - tc.min())
+    return TempSegments(
+        seg=seg,
+        temp_c=np.bincount(seg, smooth_temperature(ts, tc, mid), n_seg)[have] / cnt[have],
+        t_s=np.bincount(seg, mid, n_seg)[have] / cnt[have],
+        t_a=float(ts[max(int(changed[0]) - 1, 0)]),
+        t_b=float(ts[min(int(np.flatnonzero(tc != tc[-1])[-1]) + 1, tc.size - 1)]),
+        lo_c=float(tc.min()), hi_c=float(tc.max()), source=temp.source,
+        resolution_c=temp.resolution_c)
+
+
+def check_temperature(series: Series, alpha: float = ALPHA, windows: WindowMeans | None = None
+                      ) -> list[Check]:
+    """Temperature drift: the bias change the recorded temperature explains (per axis,
+    :func:`temperature_slope` over up to :data:`TEMP_SEGMENTS` segments), when its slope is
+    beyond the Student t limit at ``alpha`` over the axes."""
+    w = windows or WindowMeans(series)
+    ts = temp_segments(series, w)
+    if ts is None:
+        return []
+    d_temp = ts.delta_c
     out = []
     for k, name in enumerate(series.axes):
-        y = np.bincount(seg, w.means[k], n_seg)[have] / cnt[have]
-        slope, se, dof = temperature_slope(y, t_seg)
+        slope, se, dof = temperature_slope(ts.means(w.means[k]), ts.temp_c)
         if not (math.isfinite(se) and se > 0):
             continue
         limit = t_limit(alpha, len(series.axes), dof)
         if abs(slope) <= limit * se:
             continue
         out.append(Check(
-            "temperature", _sensor_name(series), name, t_a, t_b, abs(slope) * d_temp,
+            "temperature", _sensor_name(series), name, ts.t_a, ts.t_b, abs(slope) * d_temp,
             series.unit, limit * se * d_temp,
-            f"{_who(series, name)}: the temperature ({temp.source}) changed by {d_temp:.3g} °C "
-            f"over the run ({tc.min():.3g}..{tc.max():.3g} °C, {_fmt_s(t_a)}..{_fmt_s(t_b)}); "
-            f"it explains a bias change of {_rate(abs(slope) * d_temp, series.unit)} "
+            f"{_who(series, name)}: the temperature ({ts.source}) changed by {d_temp:.3g} °C "
+            f"over the run ({ts.lo_c:.3g}..{ts.hi_c:.3g} °C, {_fmt_s(ts.t_a)}..{_fmt_s(ts.t_b)});"
+            f" it explains a bias change of {_rate(abs(slope) * d_temp, series.unit)} "
             f"({_rate(slope, series.unit)}/°C, t = {abs(slope) / se:.3g}, limit {limit:.3g}): "
             "the long-τ end shows the temperature, not the sensor; record at a stable "
+            "temperature (after warm-up)"))
+    return out
+
+
+#: Smallest change of the recorded temperature, in its counts, that :func:`check_temperature_trend`
+#: treats as a drift (one count can be a single crossing of a reading's half-way value).
+TREND_MIN_COUNTS = 2
+#: Smallest |correlation| of the segments' temperature with time for a steady (one-way) drift.
+TREND_MIN_CORR = 0.9
+#: The terms a steady temperature drift can pass for: a bias that follows it is a rate ramp.
+RISING_TERMS = ("K", "R")
+
+
+def check_temperature_trend(series: Series, analyses: Sequence[AxisAnalysis],
+                            windows: WindowMeans | None = None,
+                            named: Sequence[Check] = ()) -> list[Check]:
+    """A rising term next to a steady temperature drift: K or R identified on an axis while the
+    temperature changed one way through the record (by :data:`TREND_MIN_COUNTS` counts or more,
+    |corr(T, t)| ≥ :data:`TREND_MIN_CORR`), on axes :func:`check_temperature` did not already
+    name (``named``).
+
+    A bias that follows the temperature is a rate ramp tempco·dT/dt. Over one steady ramp its
+    rise at long τ is fitted about as well by N + K as by N + R (docs/methods.md, "Where each
+    method breaks"), and no regression on the temperature can say which: the levels of a random
+    walk regressed on a monotonic temperature give a "significant" slope (a spurious
+    regression), and the first differences :func:`check_temperature` uses have too little power
+    for a small tempco. So the term is named as possibly thermal, with the tempco that a
+    regression of the segment means on the temperature would give it.
+    """
+    w = windows or WindowMeans(series)
+    ts = temp_segments(series, w)
+    if ts is None or ts.delta_c < TREND_MIN_COUNTS * ts.resolution_c or ts.temp_c.size < 3:
+        return []
+    corr = float(np.corrcoef(ts.t_s, ts.temp_c)[0, 1])
+    if not abs(corr) >= TREND_MIN_CORR:
+        return []
+    done = {(c.sensor, c.axis) for c in named if c.check == "temperature"}
+    sensor = _sensor_name(series)
+    rate_c_per_s = float(np.polyfit(ts.t_s, ts.temp_c, 1)[0])
+    out = []
+    for k, a in enumerate(analyses):
+        name = a.adev.name
+        if a.fit is None or (sensor, name) in done:
+            continue
+        rising = [t for t in RISING_TERMS if t in a.fit.terms and a.fit.terms[t].identified]
+        if not rising:
+            continue
+        tempco = float(np.polyfit(ts.temp_c, ts.means(w.means[k]), 1)[0])
+        terms = " and ".join(rising)
+        out.append(Check(
+            "temperature_trend", sensor, name, ts.t_a, ts.t_b, ts.delta_c, "°C",
+            TREND_MIN_COUNTS * ts.resolution_c,
+            f"{_who(series, name)}: {terms} identified while the temperature ({ts.source}) "
+            f"{'rose' if corr > 0 else 'fell'} steadily by {ts.delta_c:.3g} °C "
+            f"({ts.lo_c:.3g}..{ts.hi_c:.3g} °C, r = {corr:.2f} with time): a bias following "
+            f"the temperature ({_rate(tempco, series.unit)}/°C would do) is a rate ramp of "
+            f"{_rate(abs(tempco * rate_c_per_s), series.unit)}/s, which one steady drift cannot "
+            f"tell from a rate random walk; {terms} may be thermal: record at a stable "
             "temperature (after warm-up)"))
     return out
 
@@ -833,7 +953,9 @@ def check_recording(series: Sequence[Series], analyses: Sequence[Sequence[AxisAn
             continue
         w = WindowMeans(s, bm)
         out += check_motion(s, alpha, w)
-        out += check_temperature(s, alpha, w)
+        temp = check_temperature(s, alpha, w)
+        out += temp
+        out += check_temperature_trend(s, axes, w, temp)
         out += check_record_length(s, axes)
         out += check_saturation(s)
         out += check_stuck(s, alpha)

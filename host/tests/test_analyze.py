@@ -156,3 +156,17 @@ def test_gauss_markov_option(capsys, tmp_path):
     assert "GM" in a["model"]["selected"] and not a["terms"]["B"]["identified"]
     rc, out, _ = run(capsys, "analyze", tmp_path / "gm.npy", "--rate", "200", "--json")
     assert json.loads(out)["axes"][0]["gauss_markov"] is None
+
+
+def test_output_quantum_finds_a_step_coarser_than_a_count():
+    from imulog.analysis import QUANTUM_PROBE, output_quantum
+
+    rng = np.random.default_rng(3)
+    raw = np.rint(rng.normal(100.0, 5.0, 3 * QUANTUM_PROBE)).astype(np.int16)
+    assert output_quantum(raw) == 1
+    assert output_quantum((raw * 20).astype(np.int32)) == 20
+    assert output_quantum(np.full(100, 7, np.int16)) == 0
+    assert output_quantum(np.empty(0, np.int16)) == 0
+    late = (raw * 4).astype(np.int32)
+    late[-1] += 1  # on a 4-count grid except one sample beyond the first probe
+    assert output_quantum(late) == 1

@@ -215,6 +215,39 @@ def test_record_length_reports_the_needed_length_from_the_fit():
     assert V.check_record_length(s, [_fake_analysis(a, {}) for a in "xyz"]) == []
 
 
+def _rising(name: str, identified: tuple[str, ...]) -> AxisAnalysis:
+    """A fake analysis of axis ``name`` whose fit identified the terms ``identified``."""
+    a = _fake_analysis(name, {})
+    terms = {k: replace(t, identified=k in identified) for k, t in a.fit.terms.items()}
+    return replace(a, fit=replace(a.fit, terms=terms))
+
+
+def test_temperature_trend_names_a_rising_term_under_a_steady_drift():
+    s = _series(1, 0, temperature=_ramp_temperature())
+    axes = [_rising("x", ("N", "K")), _rising("y", ("N",)), _rising("z", ("N", "R"))]
+    checks = V.check_temperature_trend(s, axes)
+    assert _kinds(checks) == {("temperature_trend", "x"), ("temperature_trend", "z")}
+    for c in checks:
+        assert c.is_warning and c.check in V.STATIC_CHECKS
+        assert c.value == pytest.approx(10.0) and c.unit == "°C" and c.threshold == 2.0
+        assert "rose steadily by 10 °C" in c.message and "\n" not in c.message
+    assert "K identified" in checks[0].message and "R identified" in checks[1].message
+    # an axis the temperature check already named is not named twice
+    named = [V.Check("temperature", "gyro", "x", 0.0, DUR, 1.0, "rad/s", 0.5, "m")]
+    assert _kinds(V.check_temperature_trend(s, axes, named=named)) == {
+        ("temperature_trend", "z")}
+
+
+def test_temperature_trend_needs_a_steady_drift_of_two_counts():
+    axes = [_rising(a, ("N", "K")) for a in "xyz"]
+    one = _ramp_temperature(1.4)  # 25..26 °C: one count
+    assert V.check_temperature_trend(_series(1, 0, temperature=one), axes) == []
+    t = np.arange(0.0, DUR, 1.0)  # ±3 °C, two periods: no steady drift
+    sine = Temperature(t, np.round(25.0 + 3.0 * np.sin(4 * np.pi * t / DUR)), "t", 1.0)
+    assert V.check_temperature_trend(_series(1, 0, temperature=sine), axes) == []
+    assert V.check_temperature_trend(_series(1, 0), axes) == []  # no TEMP record
+
+
 def _gapped(gap_at: int = 30000, missing: int = 500) -> Series:
     s = _series(1, 0)
     runs = np.array([[0, gap_at], [gap_at, N]])

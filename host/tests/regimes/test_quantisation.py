@@ -11,9 +11,10 @@ Three ways quantisation dominates:
   (:data:`imulog.analysis.MIN_NOISE_COUNTS`). At 0.8 counts the rounding is white noise of
   1/12 count² and N (with it) must be covered.
 - **a coarse angle quantiser without dither** (delta-angle output, step 4× the noise of one
-  sample's increment): the rounding error follows the angle and is not white. The five-term
-  model does not hold and the fit's goodness-of-fit test flags most but not all axes: a known
-  failure (xfail).
+  sample's increment): the rounding error follows the angle and is not white, and the five-term
+  model does not hold (the fit's goodness-of-fit test flags most axes, not all). The values only
+  move in steps of 20 counts: the product finds that quantum
+  (:func:`imulog.analysis.output_quantum`) and says that the short-τ terms are the quantiser's.
 """
 
 from __future__ import annotations
@@ -87,13 +88,11 @@ def _angle_quantised(seed: int) -> np.ndarray:
     return np.diff(np.rint(theta / step), axis=0) * step * RATE
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "an undithered angle quantiser coarser than the noise of one increment gives a rounding "
-    "error that follows the angle, not white phase noise; the fit's goodness-of-fit test flags "
-    "the axes whose bias sweeps the quantiser unevenly but not all of them (here the y axis "
-    "keeps Q and N with 1 % intervals that miss by 3 %); detecting it needs the output's "
-    "effective step, which the recording does not carry"))
 def test_coarse_angle_quantisation_is_covered_or_flagged(folder):
     truth = {"Q": 20 * J.LSB / RATE / math.sqrt(12.0), "N": 0.004 * J.DEG}
-    tally, _ = J.judge_seeds(_maker(folder, "a", _angle_quantised), SEEDS, truth)
+    tally, docs = J.judge_seeds(_maker(folder, "a", _angle_quantised), SEEDS, truth)
     tally.check()
+    # what covers them: the output's 20-count step is found and named on every axis
+    for d in docs:
+        for a in d["axes"]:
+            assert any("steps of 20 counts" in w for w in a["warnings"]), a["warnings"]

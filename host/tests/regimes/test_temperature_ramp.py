@@ -6,13 +6,13 @@ A bias that follows a linear temperature ramp is a rate ramp, R = tempco · dT/d
 R²τ²/2 is exact: the OADEV must cover noise + ramp. The fit then sees a rise at long τ that
 ten minutes cannot tell from a rate random walk. What the product must do: the temperature
 check names the axes whose bias follows the temperature, and the terms of the other axes must
-be covered.
+be covered; where the tempco is too small for that check and the fit reads the ramp as K (or
+R), the ``temperature_trend`` check names the term as possibly thermal.
 """
 
 from __future__ import annotations
 
 import numpy as np
-import pytest
 
 from . import judge as J
 
@@ -56,14 +56,17 @@ def test_a_bias_that_follows_the_temperature_is_named_and_the_rest_is_right(tmp_
         assert "10 °C" in c["message"]
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "a tempco below the temperature check's power (0.02 °/s/°C: the check regresses first "
-    "differences, by design conservative) leaves a 10-min ramp that the fit reads as K as "
-    "often as R, with K's profile interval (conditional on the selected model) 30x above the "
-    "truth; a rule that leaves K and R unidentified when swapping one for the other changes "
-    "the criterion by less than 2 ln 19 fixes this regime but also un-identifies K in about "
-    "half of clean 55-min N+B+K records (test_noise.test_three_terms_calibrated): a policy "
-    "choice for the lead"))
 def test_a_ramp_below_the_temperature_checks_power_is_not_read_as_k(tmp_path):
-    tally, _ = _run(tmp_path, (0.02, 0.02, 0.02))
+    tally, docs = _run(tmp_path, (0.02, 0.02, 0.02))
     tally.check()
+    # what covers the axes read as K (or R): the steady drift is named on each of them
+    trend = 0
+    for d in docs:
+        for a in d["axes"]:
+            rising = [t for t in ("K", "R") if a["terms"][t]["identified"]]
+            named = [c for c in d["checks"] if c["axis"] == a["name"]
+                     and c["check"] in ("temperature", "temperature_trend")]
+            if rising:
+                assert named, (a["name"], a["terms"], d["checks"])
+            trend += sum(c["check"] == "temperature_trend" for c in named)
+    assert trend > 0
