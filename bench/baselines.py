@@ -13,6 +13,11 @@ Estimators (rate samples in U, τ0 = 1/rate_hz; the returned ADEV is in U):
   k that are multiples of s = 2^⌊log₂(m/J)⌋ (so ≥ J starts per m-window remain), which is the
   overlapping estimator of the decimated phase θ[::s] at m/s; one decimated copy per octave level.
   Cost ≈ 2J·N per octave of τ instead of N per τ. m is rounded to a multiple of s.
+- :func:`fft_oadev`: the overlapping estimator with its lag products Σθ_iθ_{i+k} taken from one
+  FFT autocorrelation of θ (every lag at once) and its squares from prefix sums; the window
+  edges are corrected with O(m) dot products, so it is exact in exact arithmetic. In floating
+  point the sum of squared second differences comes out as a difference of sums of θ², and θ
+  (a random walk) is far larger than its second differences: its rounding error is the point.
 
 Fits of an ADEV curve to (N, B, K):
 
@@ -43,6 +48,8 @@ __all__ = [
     "allan_m_loop",
     "allan_m_terms",
     "edf_for",
+    "fast_len",
+    "fft_oadev",
     "lsq5",
     "nonoverlapping_adev",
     "pyramid_adev",
@@ -247,3 +254,54 @@ def lsq5(tau_s: np.ndarray, adev: np.ndarray) -> dict[str, float]:
     norm = np.linalg.norm(A, axis=0)
     c, *_ = np.linalg.lstsq(A / norm, av, rcond=None)
     return dict(zip(LSQ_TERMS, (c / norm).tolist(), strict=True))
+
+
+def fast_len(n: int) -> int:
+    """Smallest 2^a·3^b·5^c ≥ n (a length numpy's FFT handles at full speed)."""
+    best = 1 << max(int(n - 1).bit_length(), 0)
+    p5 = 1
+    while p5 < best:
+        p35 = p5
+        while p35 < best:
+            q = p35
+            while q < n:
+                q *= 2
+            best = min(best, q)
+            p35 *= 3
+        p5 *= 5
+    return best
+
+
+def fft_oadev(theta: np.ndarray, rate_hz: float, m: np.ndarray) -> np.ndarray:
+    """Overlapping ADEV from the FFT autocorrelation of the phase θ (N points, mean of the rate
+    removed: :func:`imulog.allan.phase`).
+
+    With L = N − 2m and A(k) = Σ_{i<N−k} θ_iθ_{i+k} (one rfft/irfft pair of length ≥ 2N),
+
+    Σ_{i<L} (θ_{i+2m} − 2θ_{i+m} + θ_i)² = Σθ²_{2m…N−1} + 4Σθ²_{m…N−m−1} + Σθ²_{0…L−1}
+    − 4[A(m) − Σ_{i=L}^{N−m−1} θ_iθ_{i+m}] − 4[A(m) − Σ_{i<m} θ_iθ_{i+m}] + 2A(2m),
+
+    the squares from prefix sums, the two edge sums by dot products (m terms each).
+
+    Returns
+    -------
+    ndarray (K,)
+        ADEV in U at each m.
+    """
+    th = np.asarray(theta, dtype=np.float64)
+    n = th.size
+    nfft = fast_len(2 * n)
+    f = np.fft.rfft(th, nfft)
+    acf = np.fft.irfft(f * np.conj(f), nfft)[:n]
+    del f
+    c2 = np.concatenate(([0.0], np.cumsum(th * th)))
+    out = np.empty(len(m))
+    for i, mi in enumerate(np.asarray(m, dtype=np.int64).tolist()):
+        ln = n - 2 * mi
+        sq = (c2[n] - c2[2 * mi]) + 4.0 * (c2[n - mi] - c2[mi]) + c2[ln]
+        tail = float(np.dot(th[ln:n - mi], th[ln + mi:n]))
+        head = float(np.dot(th[:mi], th[mi:2 * mi]))
+        s2 = sq - 4.0 * (acf[mi] - tail) - 4.0 * (acf[mi] - head) + 2.0 * acf[2 * mi]
+        tau = mi / rate_hz
+        out[i] = math.sqrt(max(s2, 0.0) / (2.0 * tau * tau * ln))
+    return out

@@ -1,9 +1,12 @@
-"""Benchmark: the overlapping-ADEV kernel (compiled and numpy) against allantools.oadev.
+"""Benchmark: the overlapping-ADEV kernel (compiled and numpy) against allantools.oadev and an
+FFT-autocorrelation route to the same sums.
 
 One session, one seeded 6-axis white-noise record (3 h × 800 Hz by default, float64), one τ grid
 (10 per decade up to T/4): ``allantools.oadev`` axis by axis, ``imulog.allan.oadev`` with
-``backend="numpy"`` and with ``backend="c"`` (both cores, and one thread for comparison), run
-``--repeat`` times interleaved. Also: the largest relative difference between the results, the
+``backend="numpy"`` and with ``backend="c"`` (both cores, and one thread for comparison), the
+FFT route of ``bench/baselines.py`` (``fft_oadev``, per axis), run ``--repeat`` times
+interleaved. The FFT route's rounding error also on a gyro-like record (white + flicker + rate
+random walk, where θ wanders far more than on white noise). Also: the largest relative difference between the results, the
 peak RSS of each method in a subprocess of its own, a copy bandwidth of this machine and where the
 kernel's time goes. Writes a Markdown section to ``--out``; ``make bench`` puts it in
 docs/bench.md.
@@ -26,7 +29,11 @@ from pathlib import Path
 import numpy as np
 from imulog import allan
 
-METHODS = ("allantools", "numpy", "c", "c, 1 thread")
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+import baselines as bl
+
+METHODS = ("allantools", "numpy", "c", "c, 1 thread", "fft")
+DEG = np.pi / 180.0
 
 
 def record(hours: float, rate: float, axes: int) -> np.ndarray:
@@ -50,6 +57,9 @@ def method(name: str, x: np.ndarray, rate: float, ms: np.ndarray) -> Callable[[]
                 out.append(dev)
             return np.array(out).T
         return run
+    if name == "fft":
+        return lambda: np.array([bl.fft_oadev(allan.phase(x[:, k], rate), rate, ms)
+                                 for k in range(x.shape[1])]).T
     backend = "numpy" if name == "numpy" else "c"
     threads = "1" if name.endswith("1 thread") else ""
 
@@ -116,6 +126,18 @@ def kernel_split(x: np.ndarray, rate: float, ms: np.ndarray) -> dict[str, float]
     return out
 
 
+def fft_error_gyro(n: int, rate: float, ms: np.ndarray) -> tuple[float, float, int]:
+    """The FFT route's largest relative error from the compiled kernel on one gyro-like axis of n
+    samples (bench_speedacc's full scene: N = 0.005 °/√s, B = 0.002 °/s, K = 2e-4 °/s/√s, a
+    0.3 °/s offset), its error at τ0, and the m of the largest."""
+    from imulog.simnoise import simulate
+
+    y = simulate(n, rate, N=0.005 * DEG, B=0.002 * DEG, K=2e-4 * DEG, bias=0.3 * DEG, seed=3)
+    th = allan.phase(y, rate)
+    r = np.abs(bl.fft_oadev(th, rate, ms) / allan.oadev_phase(th, rate, ms, backend="c").adev - 1)
+    return float(r.max()), float(r[0]), int(ms[int(np.argmax(r))])
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--hours", type=float, default=3.0)
@@ -146,6 +168,7 @@ def main() -> int:
     med = {k: statistics.median(v) for k, v in runs.items()}
     diff = {k: float(np.max(np.abs(results[k] / results["c"] - 1))) for k in METHODS}
     split = kernel_split(x, a.rate, ms)
+    gyro_err = fft_error_gyro(n, a.rate, ms)
     bw = copy_bandwidth()
     del x, fns, results
     rss = {}
@@ -179,7 +202,8 @@ def main() -> int:
     ]
     for k in METHODS:
         label = {"allantools": "allantools.oadev (per axis)", "numpy": "imulog, numpy path",
-                 "c": "imulog, compiled kernel", "c, 1 thread": "imulog, compiled, 1 thread"}[k]
+                 "c": "imulog, compiled kernel", "c, 1 thread": "imulog, compiled, 1 thread",
+                 "fft": "FFT autocorrelation (numpy, per axis)"}[k]
         lines.append(
             f"| {label} | {med[k]:.2f} | {', '.join(f'{t:.2f}' for t in runs[k])} | "
             f"{med['allantools'] / med[k]:.1f} | {rss[k]['peak']:.0f} "
@@ -198,6 +222,16 @@ def main() -> int:
          f"8192 < m ≤ 524288 {split['mid'] * 1e3:.0f} ms (tiles in L3); the {split['n_large']} "
          f"τ with m > 524288 {split['large'] * 1e3:.0f} ms (θ streamed from memory once per τ: "
          f"{per_tau_gb:.0f} GB/s)."),
+        "",
+        (f"FFT route (`bench/baselines.py` `fft_oadev`: every lag product from one "
+         f"autocorrelation, squares from prefix sums, exact window edges): "
+         f"{med['fft'] / med['c']:.1f}× the compiled kernel's time for this grid (it pays two "
+         f"FFTs of ≥ 2N points per axis whatever the number of τ), and it gives up precision: "
+         f"the sum of squared second differences comes out as a difference of sums of θ², so its "
+         f"error grows with θ's wander — {diff['fft']:.1e} on this white-noise input, "
+         f"{gyro_err[0]:.1e} (at m = {gyro_err[2]}; {gyro_err[1]:.1e} at τ0) on a gyro-like axis "
+         f"of the same length (N + B + K, bench_speedacc's scene), against ≤ 1e-12 for the exact "
+         "sums. Not offered: slower for the grids used and less exact."),
         "",
     ]
     text = "\n".join(lines)

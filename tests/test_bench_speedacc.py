@@ -99,3 +99,34 @@ def test_quick_run_writes_a_section_json_and_figures(tmp_path):
         assert f"](figures/{name})" in text
         img = mpimg.imread(figs / name)
         assert img.ndim == 3 and img.shape[0] > 300 and img.shape[1] > 300
+
+
+def test_fft_oadev_equals_the_exact_sums_and_loses_precision_with_the_wander(rate_noise):
+    rate, x = rate_noise
+    th = allan.phase(x[:, 0], rate)
+    m = allan.log_grid(th.size - 1, 10)
+    np.testing.assert_allclose(bl.fft_oadev(th, rate, m), allan.oadev_phase(th, rate, m).adev,
+                               rtol=1e-9)
+    # a phase that wanders (a large quadratic drift left in θ) costs the FFT route its digits
+    drift = th + 1e3 * (np.arange(th.size) / th.size) ** 2
+    err = np.abs(bl.fft_oadev(drift, rate, m[:3]) / allan.oadev_phase(drift, rate, m[:3]).adev - 1)
+    assert err[0] > 1e-9
+
+
+@pytest.mark.parametrize("n", [1, 2, 7, 1000, 1025, 17280001])
+def test_fast_len_is_the_smallest_5_smooth_length(n):
+    f = bl.fast_len(n)
+    assert f >= n
+    r = f
+    for p in (2, 3, 5):
+        while r % p == 0:
+            r //= p
+    assert r == 1
+    assert all(not _smooth(k) for k in range(n, f)) if f - n < 2000 else True
+
+
+def _smooth(k: int) -> bool:
+    for p in (2, 3, 5):
+        while k % p == 0:
+            k //= p
+    return k == 1
