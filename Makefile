@@ -64,29 +64,37 @@ test: all
 demo: all
 	FW=$(FW) VENV=$(VENV) OUT=$(OUT) ./scripts/demo
 
+STAGE = $(VENV)/bin/python bench/stages.py run $(OUT)/bench-stages.jsonl
+
 bench: all
 	@mkdir -p $(OUT)
+	@rm -f $(OUT)/bench-stages.jsonl
 	$(VENV)/bin/pip install -q -e 'host[benchmark]'
-	$(VENV)/bin/python bench/bench_adev.py --out $(OUT)/bench-adev.md
-	$(VENV)/bin/python bench/bench_analyze.py --out $(OUT)/bench-analyze.md
-	$(VENV)/bin/python bench/bench_acq.py --out $(OUT)/bench-acq.md --figure docs/figures/acq-speedacc.png
-	$(VENV)/bin/python bench/bench_speedacc.py --out $(OUT)/bench-speedacc.md --figures docs/figures
-	$(VENV)/bin/python bench/regime_figures.py --out docs/figures
+	$(STAGE) adev -- $(VENV)/bin/python bench/bench_adev.py --out $(OUT)/bench-adev.md
+	$(STAGE) analyze -- $(VENV)/bin/python bench/bench_analyze.py --out $(OUT)/bench-analyze.md
+	$(STAGE) acq -- $(VENV)/bin/python bench/bench_acq.py --out $(OUT)/bench-acq.md --figure docs/figures/acq-speedacc.png
+	$(STAGE) speedacc -- $(VENV)/bin/python bench/bench_speedacc.py --out $(OUT)/bench-speedacc.md --figures docs/figures
+	$(STAGE) regime-figures -- $(VENV)/bin/python bench/regime_figures.py --out docs/figures
+	$(VENV)/bin/python bench/stages.py report $(OUT)/bench-stages.jsonl --out $(OUT)/bench-stages.md
 	{ echo "# Benchmarks"; echo; echo "Written by \`make bench\`; each section names the command that produced it."; \
 	  echo; cat $(OUT)/bench-analyze.md; echo; cat $(OUT)/bench-adev.md; echo; cat $(OUT)/bench-acq.md; \
-	  echo; cat $(OUT)/bench-speedacc.md; } > docs/bench.md
+	  echo; cat $(OUT)/bench-speedacc.md; echo; cat $(OUT)/bench-stages.md; } > docs/bench.md
 	@echo "results: docs/bench.md"
 
 # Every benchmark at a small size (a smoke check: they run and write their outputs), into
 # $(OUT)/quick; docs/ is not touched. Minutes, not a measurement.
+QSTAGE = $(VENV)/bin/python bench/stages.py run $(OUT)/quick/bench-stages.jsonl
+
 bench-quick: all
 	@mkdir -p $(OUT)/quick
+	@rm -f $(OUT)/quick/bench-stages.jsonl
 	$(VENV)/bin/pip install -q -e 'host[benchmark]'
-	$(VENV)/bin/python bench/bench_adev.py --hours 0.05 --axes 2 --repeat 1 --out $(OUT)/quick/bench-adev.md
-	$(VENV)/bin/python bench/bench_analyze.py --hours 0.05 --repeat 1 --work $(OUT)/quick/work --out $(OUT)/quick/bench-analyze.md
-	$(VENV)/bin/python bench/bench_acq.py --duration 4 --baseline 1 --repeat 1 --rates 200 --jobs 2 --out $(OUT)/quick/bench-acq.md --figure $(OUT)/quick/acq-speedacc.png
-	$(VENV)/bin/python bench/bench_speedacc.py --quick --out $(OUT)/quick/bench-speedacc.md --figures $(OUT)/quick
-	$(VENV)/bin/python bench/regime_figures.py --out $(OUT)/quick
+	$(QSTAGE) adev -- $(VENV)/bin/python bench/bench_adev.py --hours 0.05 --axes 2 --repeat 1 --out $(OUT)/quick/bench-adev.md
+	$(QSTAGE) analyze -- $(VENV)/bin/python bench/bench_analyze.py --hours 0.05 --repeat 1 --work $(OUT)/quick/work --out $(OUT)/quick/bench-analyze.md
+	$(QSTAGE) acq -- $(VENV)/bin/python bench/bench_acq.py --duration 4 --baseline 1 --repeat 1 --rates 200 --jobs 2 --out $(OUT)/quick/bench-acq.md --figure $(OUT)/quick/acq-speedacc.png
+	$(QSTAGE) speedacc -- $(VENV)/bin/python bench/bench_speedacc.py --quick --out $(OUT)/quick/bench-speedacc.md --figures $(OUT)/quick
+	$(QSTAGE) regime-figures -- $(VENV)/bin/python bench/regime_figures.py --out $(OUT)/quick
+	$(VENV)/bin/python bench/stages.py report $(OUT)/quick/bench-stages.jsonl --out $(OUT)/quick/bench-stages.md
 	@echo "quick results: $(OUT)/quick"
 
 # The unit names $(PREFIX)/bin/imulogd and the config file under $(SYSCONFDIR); imulogd.conf is
