@@ -38,6 +38,9 @@
 /* A FIFO is late when it holds more than its watermark plus this many samples: a drain on time
  * finds W, W + 1 (the sample the previous burst left) or, with the dither, W + 2. */
 #define FIFO_LATE_MARGIN 2
+/* INT-driven chips whose next watermark edges are due within this many sample periods of each
+ * other share one wake-up: the loop waits on the last one's line only (see plan_edges). */
+#define FIFO_SHARE_PERIODS FIFO_LATE_MARGIN
 
 struct pend {
 	int64_t k;          /* run index */
@@ -59,6 +62,7 @@ struct fifo_sensor {
 	int64_t prev_latch_ns;
 	int64_t next_base_ns;    /* undithered timer deadline */
 	int64_t next_drain_ns;   /* timer drain, or the INT watchdog */
+	int64_t hold_ns;         /* INT line not waited on (plan_edges): drain by then, or 0 */
 	int64_t backoff_ns;
 	int64_t empty_since_ns;  /* first drain that found the FIFO empty since data, or 0 */
 	uint64_t drain_no;
@@ -168,6 +172,7 @@ static void new_run(struct fifo_sensor *fs, int64_t now)
 				       : fs->next_base_ns;
 	fs->empty_since_ns = 0;
 	fs->n_edges = 0;
+	fs->hold_ns = 0;
 	tsfit_reset(&fs->fit, fs->period_ns);
 }
 
@@ -214,6 +219,24 @@ static int64_t predicted(const struct fifo_sensor *fs, int64_t now)
 	if (tsfit_empty(&fs->fit))
 		return (int64_t)floor((double)(now - fs->prev_latch_ns) / fs->period_ns);
 	return tsfit_index_at(&fs->fit, now) - fs->taken + 1;
+}
+
+/* The instant of the chip's next watermark edge (sample next_edge_k), as the fit predicts. */
+static int64_t edge_due_ns(const struct fifo_sensor *fs)
+{
+	return tsfit_at(&fs->fit, fs->next_edge_k);
+}
+
+/* The latest instant a chip whose FIFO stayed empty can have stopped at: its first empty read,
+ * or, for an INT-driven chip, the watermark edge it did not give (a running chip would have). */
+static int64_t stopped_by(const struct fifo_sensor *fs)
+{
+	int64_t t;
+
+	if (!fs->s->irq || tsfit_empty(&fs->fit))
+		return fs->empty_since_ns;
+	t = edge_due_ns(fs);
+	return t > fs->s->last_data_ns && t < fs->empty_since_ns ? t : fs->empty_since_ns;
 }
 
 /* The first edge at or after the previous drain's latch (the assertion the drain serves). */
@@ -320,7 +343,7 @@ static int drain(struct acq_loop *l, struct fifo_sensor *fs, int64_t now, bool f
 		if (!fs->empty_since_ns)
 			fs->empty_since_ns = latch;
 		if ((double)(latch - s->last_data_ns) > 2.0 * (double)fs->drain_ns)
-			acq_recover_suspect(s, fs->empty_since_ns); /* the chip stopped before this */
+			acq_recover_suspect(s, stopped_by(fs)); /* the chip stopped before this */
 		fs->prev_latch_ns = latch;
 		schedule(fs, now);
 		return 0;
@@ -411,10 +434,20 @@ static int drain_due(struct acq_loop *l, struct fifo_sensor *fs, unsigned int n,
 	unsigned int order[ACQ_MAX_SENSORS], k = 0, cap = SENSOR_FIFO_DEPTH;
 	int err = 0;
 
+	bool due[ACQ_MAX_SENSORS], any = false;
+
+	for (unsigned int i = 0; i < n; i++) {
+		due[i] = fs[i].n_edges || now >= fs[i].next_drain_ns ||
+			 (fs[i].hold_ns && now >= fs[i].hold_ns);
+		any = any || (fs[i].s->irq && fs[i].n_edges);
+	}
+	for (unsigned int i = 0; i < n && any; i++) /* align the INT-driven chips: see plan_edges */
+		due[i] = due[i] || (fs[i].s->irq && !fs[i].s->lost && !tsfit_empty(&fs[i].fit) &&
+				    2 * predicted(&fs[i], now) >= (int64_t)fs[i].wm);
 	for (unsigned int i = 0; i < n; i++) {
 		unsigned int j = k++;
 
-		if (!fs[i].n_edges && now < fs[i].next_drain_ns) {
+		if (!due[i]) {
 			k--;
 			continue;
 		}
@@ -441,6 +474,73 @@ static int drain_due(struct acq_loop *l, struct fifo_sensor *fs, unsigned int n,
 		}
 	}
 	return err;
+}
+
+/* Which INT lines the loop waits on (wait[i]). Each chip's edge is its own wake-up unless the
+ * INT-driven chips' next edges are all due within FIFO_SHARE_PERIODS of the last of them: then
+ * only the last one's line is waited on, and its edge wakes the loop once for all. The others'
+ * edges wait in the kernel's event queue with their exact times and are read at that wake-up
+ * (read_held); each of them must be drained by FIFO_SHARE_PERIODS after its own edge (hold_ns:
+ * the FIFO then holds W + FIFO_SHARE_PERIODS, the room the watermark leaves) should the last
+ * edge be late. Chips drained together stay together: their counts restart at the same burst.
+ * Chips apart are brought together by drain_due, which drains an INT-driven chip at least half
+ * way to its watermark along with one that is due. */
+static void plan_edges(struct fifo_sensor *fs, unsigned int n, bool *wait)
+{
+	int64_t last = INT64_MIN, first = INT64_MAX, due[ACQ_MAX_SENSORS];
+	unsigned int n_irq = 0, lead = 0;
+	bool share = true;
+
+	for (unsigned int i = 0; i < n; i++) {
+		fs[i].hold_ns = 0;
+		wait[i] = fs[i].s->irq != NULL;
+		if (!wait[i])
+			continue;
+		n_irq++;
+		if (tsfit_empty(&fs[i].fit) || fs[i].s->lost || fs[i].n_edges) {
+			share = false;
+			continue;
+		}
+		due[i] = edge_due_ns(&fs[i]);
+		if (due[i] > last) {
+			last = due[i];
+			lead = i;
+		}
+		if (due[i] < first)
+			first = due[i];
+	}
+	if (n_irq < 2 || !share || (double)(last - first) > FIFO_SHARE_PERIODS * fs[lead].period_ns)
+		return;
+	for (unsigned int i = 0; i < n; i++) {
+		if (!fs[i].s->irq || i == lead)
+			continue;
+		wait[i] = false;
+		fs[i].hold_ns = due[i] + llround(FIFO_SHARE_PERIODS * fs[i].period_ns);
+	}
+}
+
+/* The queued edges of the lines the loop did not wait on (one poll with no timeout). */
+static int read_held(struct fifo_sensor *fs, unsigned int n, const bool *wait, int64_t now)
+{
+	struct pollfd pfd[ACQ_MAX_SENSORS];
+	unsigned int map[ACQ_MAX_SENSORS], m = 0;
+	struct timespec zero = { 0, 0 };
+	int err = 0;
+
+	for (unsigned int i = 0; i < n; i++) {
+		if (fs[i].s->irq && !wait[i]) {
+			pfd[m] = (struct pollfd){ .fd = gpio_line_fd(fs[i].s->irq), .events = POLLIN };
+			map[m++] = i;
+		}
+	}
+	if (!m)
+		return 0;
+	if (ppoll(pfd, m, &zero, NULL) < 0)
+		return errno == EINTR ? 0 : -errno;
+	for (unsigned int j = 0; j < m && err >= 0; j++)
+		if (pfd[j].revents & POLLIN)
+			err = read_edges(&fs[map[j]], now);
+	return err < 0 ? err : 0;
 }
 
 int acq_fifo_run(const struct acq_params *p, struct acq_outcome *out)
@@ -475,18 +575,22 @@ int acq_fifo_run(const struct acq_params *p, struct acq_outcome *out)
 		int64_t wake = acq_deadline(&l), now, dt;
 		unsigned int nfd = 0;
 		int map[1 + ACQ_MAX_SENSORS];
+		bool wait[ACQ_MAX_SENSORS];
 		struct timespec ts;
 
+		plan_edges(fs, p->n_sensors, wait);
 		for (unsigned int i = 0; i < p->n_sensors; i++) {
 			if (fs[i].next_drain_ns < wake)
 				wake = fs[i].next_drain_ns;
+			if (fs[i].hold_ns && fs[i].hold_ns < wake)
+				wake = fs[i].hold_ns;
 			if (p->sensors[i].chip->drv->ops->read_temp && p->sensors[i].next_temp_ns < wake)
 				wake = p->sensors[i].next_temp_ns;
 		}
 		pfd[nfd] = (struct pollfd){ .fd = p->sigfd, .events = POLLIN };
 		map[nfd++] = -1;
 		for (unsigned int i = 0; i < p->n_sensors; i++) {
-			if (!p->sensors[i].irq)
+			if (!wait[i])
 				continue;
 			pfd[nfd] = (struct pollfd){ .fd = gpio_line_fd(p->sensors[i].irq), .events = POLLIN };
 			map[nfd++] = (int)i;
@@ -506,7 +610,10 @@ int acq_fifo_run(const struct acq_params *p, struct acq_outcome *out)
 			if (err > 0)
 				err = 0;
 		}
-		err = drain_due(&l, fs, p->n_sensors, now);
+		if (!err)
+			err = read_held(fs, p->n_sensors, wait, now);
+		if (!err)
+			err = drain_due(&l, fs, p->n_sensors, now);
 		for (unsigned int i = 0; i < p->n_sensors && !err; i++)
 			err = acq_poll_temp(&l, &p->sensors[i], now);
 		if (!err)
