@@ -89,7 +89,7 @@ def print_probe(doc: dict[str, Any]) -> None:
             p(f"  config: {_config_text(c['config'])}")
         st = c["self_test"]
         if st is not None:
-            dec = 1 if st["unit"] == "dps" else 3
+            dec = 1 if st["unit"] == "dps" else 3  # as imulogd --self-test prints them
             for ax, d, lo, hi, ok in zip("XYZ", st["deflection"], st["band_lo"],
                                          st["band_hi"], st["pass"], strict=True):
                 p(f"  {c['chip']} {ax}: deflection {_fmt(d, dec)} {st['unit']} "

@@ -387,7 +387,6 @@ class SelfTestSpec:
 
     chip: ChipType
     unit: str                 #: "dps" or "g"
-    decimals: int             #: digits after the point when printing a value in unit
     range: int                #: the full scale it runs at, in unit
     active_reg: str           #: Standby <-> Active:
     standby_clear: int        #:   bits cleared for Standby
@@ -408,7 +407,7 @@ def self_test_spec(chip: ChipType, odr_hz: float = SELFTEST_ODR_HZ) -> SelfTestS
     if chip is FXAS21002C:
         lo, hi = FXAS_ST_BAND_DPS
         return SelfTestSpec(
-            chip, "dps", 1, SELFTEST_GYRO_RANGE_DPS, "CTRL_REG1",
+            chip, "dps", SELFTEST_GYRO_RANGE_DPS, "CTRL_REG1",
             FXAS_CTRL_REG1_ACTIVE | FXAS_CTRL_REG1_READY, FXAS_CTRL_REG1_ACTIVE, "CTRL_REG1",
             FXAS_CTRL_REG1_ST, FXAS_STANDBY_ACTIVE_US + period_us, period_us,
             FXAS_SENSITIVITY_MDPS[SELFTEST_GYRO_RANGE_DPS] / 1000.0, (lo,) * 3, (hi,) * 3,
@@ -419,7 +418,7 @@ def self_test_spec(chip: ChipType, odr_hz: float = SELFTEST_ODR_HZ) -> SelfTestS
     lo3 = typ * (1.0 - MMA_ST_TOLERANCE)
     hi3 = typ * (1.0 + MMA_ST_TOLERANCE)
     return SelfTestSpec(
-        chip, "g", 3, SELFTEST_ACCEL_RANGE_G, "CTRL_REG1", MMA_CTRL_REG1_ACTIVE,
+        chip, "g", SELFTEST_ACCEL_RANGE_G, "CTRL_REG1", MMA_CTRL_REG1_ACTIVE,
         MMA_CTRL_REG1_ACTIVE, "CTRL_REG2", MMA_CTRL_REG2_ST, max(settle, MMA_MIN_ACTIVE_WAIT_US),
         period_us, 1.0 / MMA_LSB_PER_G_4G, (lo3[0], lo3[1], lo3[2]), (hi3[0], hi3[1], hi3[2]),
         "typical +-50 % (the tolerance is ours): X +181, Y +255 LSB as quoted by NXP support; "
