@@ -19,6 +19,7 @@ from . import export as E
 from .cliutil import InputError, UsageError, check_output_path
 from .cliutil import positive_float as _positive_float
 from .cmd_analyze import analyze_report
+from .validity import SEVERITIES
 
 __all__ = ["EXIT_REFUSED", "add_export_parser", "export_command", "export_text",
            "load_document"]
@@ -69,6 +70,22 @@ def add_export_parser(sub: Any) -> argparse.ArgumentParser:
     return p
 
 
+def _check_checks(path: str, checks: Any) -> None:
+    """The ``checks`` list of a saved analyze document: each a check with a message and a known
+    severity (a warning the export must carry is not to be guessed)."""
+    if checks is None:
+        return
+    if not isinstance(checks, list):
+        raise InputError(f"{path}: 'checks' is not a list")
+    for i, c in enumerate(checks):
+        if not isinstance(c, dict) or not isinstance(c.get("message"), str):
+            raise InputError(f"{path}: checks[{i}] is not a check with a message")
+        sev = c.get("severity", "warning")
+        if sev not in SEVERITIES:
+            raise InputError(f"{path}: checks[{i}] has severity {sev!r}, not one of "
+                             f"{', '.join(SEVERITIES)}")
+
+
 def load_document(path: str | list[str], *, rate_hz: float | None = None,
                   gaps: str = "aware", progress: bool = False) -> dict[str, Any]:
     """The analyze document of ``path``: parsed when it is a ``.json`` file, else computed
@@ -84,6 +101,7 @@ def load_document(path: str | list[str], *, rate_hz: float | None = None,
                 raise InputError(f"{path}: not a JSON document ({e})") from None
         if not isinstance(doc, dict) or not isinstance(doc.get("axes"), list):
             raise InputError(f"{path}: not an 'imulog analyze --json' document (no axes)")
+        _check_checks(path, doc.get("checks"))
         return doc
     return analyze_report(path, rate_hz=rate_hz, gaps=gaps, gauss_markov=True,
                           progress=progress)

@@ -36,6 +36,7 @@ from .series import Series
 __all__ = [
     "ALPHA",
     "CHECKS",
+    "SEVERITIES",
     "STATIC_CHECKS",
     "STRICT_EXIT",
     "BlockMeans",
@@ -154,6 +155,10 @@ class Check:
 
 # ---------------------------------------------------------------------------------------------
 # Limits
+
+#: The severities a check can have (:class:`Check`): a warning, or a note.
+SEVERITIES: tuple[str, ...] = ("warning", "note")
+
 
 def severity(check: dict[str, Any]) -> str:
     """The severity of a check in its JSON form (:meth:`Check.as_dict`): ``"warning"`` or

@@ -367,6 +367,19 @@ def test_cli_refusal_exit_status_and_usage_errors(tmp_path, capsys):
     assert "not a JSON document" in capsys.readouterr().err
 
 
+@pytest.mark.parametrize(("checks", "needle"), [
+    ("x", "'checks' is not a list"),
+    ([{"check": "motion"}], "checks[0] is not a check with a message"),
+    ([{"message": "m", "severity": "fatal"}], "checks[0] has severity 'fatal', not one of "
+                                              "warning, note"),
+])
+def test_a_saved_document_with_damaged_checks_is_refused(tmp_path, capsys, checks, needle):
+    src = _write(tmp_path, {**_doc(), "checks": checks})
+    assert cli.main(["export", src, "--format", "kalibr"]) == 1
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and needle in err and src in err
+
+
 def test_the_package_does_not_need_pyyaml():
     code = ("import sys; import imulog.cli, imulog.export, imulog.cmd_export; "
             "sys.exit('yaml' in sys.modules)")
