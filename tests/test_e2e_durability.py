@@ -23,6 +23,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 from imulog.reader import Recording
+from imulog.segments import open_set
 from simrun import IMULOGD, IMUSIM
 
 RATE_HZ = 200
@@ -101,3 +102,37 @@ def test_full_filesystem_exit_5_and_blocks_readable(firmware: Path, tmp_path: Pa
     rec = _check_clean_prefix(out)
     assert rec.n_blocks > 10 and not rec.closed_cleanly
     assert out.stat().st_size > 60_000  # the filesystem was filled, not refused early
+
+
+def test_full_filesystem_while_rotating_keeps_every_segment_readable(firmware: Path,
+                                                                     tmp_path: Path) -> None:
+    """The disk fills in the third 1 MiB segment: exit 5 with one line naming that segment,
+    the two rotated segments closed cleanly, and the set reads as one recording."""
+    mnt = tmp_path / "mnt"
+    mnt.mkdir()
+    why = _can_mount_tmpfs(mnt)
+    if why:
+        pytest.skip(why)
+    keep = tmp_path / "kept"
+    keep.mkdir()
+    script = (f"mount -t tmpfs -o size=2600k tmpfs {mnt} && "
+              f"{IMUSIM} --virtual-time -- {IMULOGD} --rate 800 --duration 600 --quiet "
+              f"--rotate-size 1M --out {mnt}/r.imlog; rc=$?; cp {mnt}/*.imlog {keep}; exit $rc")
+    r = subprocess.run(["unshare", "-m", "sh", "-c", script], capture_output=True, text=True,
+                       timeout=120, check=False)
+    assert r.returncode == 5, r.stderr
+    lines = [ln for ln in r.stderr.splitlines() if ln.strip() and "recording to" not in ln]
+    assert len(lines) == 1 and "No space left on device" in lines[0], r.stderr
+    assert "r.s002.imlog" in lines[0]
+    files = sorted(keep.glob("*.imlog"))
+    assert [f.name for f in files] == ["r.imlog", "r.s001.imlog", "r.s002.imlog"]
+    for f in files[:2]:
+        assert Recording(f).closed_cleanly
+    last = Recording(files[2])  # its seqs continue the set's, so not _check_clean_prefix
+    assert last.problems == [] and last.damaged_blocks == 0 and last.foreign_blocks == 0
+    assert not last.closed_cleanly and last.n_blocks > 10
+    whole = open_set(keep)
+    assert whole.problems == []
+    for s in whole.sensors:
+        seq = whole.columns(s, ("seq",))["seq"]
+        assert seq.size > 40_000 and np.all(np.diff(seq) == 1)  # nothing lost across the set
