@@ -458,6 +458,10 @@ def main() -> int:
     unknown = [x for x in a.modes if x not in by_id]
     if unknown:
         ap.error(f"unknown mode {unknown[0]!r} (have {', '.join(by_id)})")
+    for what, path in (("--out", a.out), ("--figure", a.figure)):
+        folder = Path(path).resolve().parent if path else None
+        if folder is not None and not (folder.is_dir() and os.access(folder, os.W_OK)):
+            ap.error(f"{what} {path}: folder {folder} does not exist or is not writable")
     modes = [by_id[x] for x in a.modes]
     missing = [m.id for m in modes if refused(m.mode)]
     configs = [Config(m, r, s) for m in modes if m.id not in missing for r in a.rates

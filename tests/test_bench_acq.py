@@ -26,3 +26,16 @@ def test_bench_acq_quick_writes_its_section_and_chart(tmp_path: Path) -> None:
     assert "daemon CPU ≤ 1/10 of timer mode's" in text
     assert fig.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and fig.stat().st_size > 10_000
     assert f"]({fig.as_posix()})" in text  # outside docs/: linked by its path
+
+
+@pytest.mark.parametrize("flag", ["--out", "--figure"])
+def test_an_unwritable_output_is_refused_before_any_run(tmp_path: Path, flag: str) -> None:
+    paths = {"--out": str(tmp_path / "acq.md"), "--figure": str(tmp_path / "acq.png")}
+    paths[flag] = str(tmp_path / "absent" / "x")
+    p = subprocess.run([sys.executable, str(ROOT / "bench" / "bench_acq.py"),
+                        *(x for kv in paths.items() for x in kv)],
+                       capture_output=True, text=True, timeout=60, check=False)
+    assert p.returncode == 2
+    assert p.stderr.splitlines()[-1] == (f"bench_acq.py: error: {flag} {paths[flag]}: folder "
+                                         f"{tmp_path / 'absent'} does not exist or is not "
+                                         "writable")
