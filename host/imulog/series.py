@@ -242,8 +242,7 @@ def drain_brackets(drains: np.ndarray, gaps: np.ndarray | None = None,
     Left out: drains that overflowed or found the FIFO full (the newest sample produced was not
     in it), empty ones, and with ``max_seq`` those whose newest sample lies past it.
     """
-    seq_first = drains["seq_first"].astype(np.int64)
-    _unwrap_inplace(seq_first)
+    seq_first = _seqs(drains)
     count = drains["fifo_count"].astype(np.int64)
     latest = _with_gaps(seq_first + count - 1, seq_first, gaps)
     keep = ((drains["flags"] & 1) == 0) & (count >= 1) & (count < FIFO_DEPTH)
@@ -259,9 +258,7 @@ def drain_brackets(drains: np.ndarray, gaps: np.ndarray | None = None,
     latest = latest[keep]
     cut = np.zeros(max(int(latest.size) - 1, 0), dtype=bool)
     if gaps is not None and len(gaps) and latest.size >= 2:
-        est = gaps["seq_first"].astype(np.int64)
-        _unwrap_inplace(est)
-        est = est[(gaps["flags"] & F.GAP_FLAG_ESTIMATED) != 0]
+        est = _seqs(gaps)[(gaps["flags"] & F.GAP_FLAG_ESTIMATED) != 0]
         i = np.searchsorted(latest, est, side="left") - 1  # latest[i] < gap <= latest[i + 1]
         i = i[(i >= 0) & (i < cut.size)]
         cut[i] = True
@@ -288,11 +285,17 @@ def drain_edges(drains: np.ndarray, watermark: int, gaps: np.ndarray | None,
           & (t_edge > prev_end) & (t_edge <= at("t_read_start_ns", kept)))
     if int(ok.sum()) < 4:
         return None
-    seq_first = drains["seq_first"].astype(np.int64)
-    _unwrap_inplace(seq_first)
-    seq = _with_gaps(seq_first[kept] + watermark - 1, seq_first[kept], gaps)
+    seq_first = _seqs(drains)[kept]
+    seq = _with_gaps(seq_first + watermark - 1, seq_first, gaps)
     seg = np.concatenate(([0], np.cumsum(cut)))
     return t_edge[ok], seq[ok], seg[ok]
+
+
+def _seqs(records: np.ndarray) -> np.ndarray:
+    """The ``seq_first`` field of DRAIN or GAP records, int64, u32 wraps unwrapped."""
+    seq = records["seq_first"].astype(np.int64)
+    _unwrap_inplace(seq)
+    return seq
 
 
 def _with_gaps(pos: np.ndarray, seq_first: np.ndarray, gaps: np.ndarray | None) -> np.ndarray:
@@ -300,8 +303,7 @@ def _with_gaps(pos: np.ndarray, seq_first: np.ndarray, gaps: np.ndarray | None) 
     lost while a FIFO was full are numbered after the ones it held."""
     if gaps is None or not len(gaps):
         return pos
-    g_seq = gaps["seq_first"].astype(np.int64)
-    _unwrap_inplace(g_seq)
+    g_seq = _seqs(gaps)
     order = np.argsort(g_seq, kind="stable")
     g_seq = g_seq[order]
     g_cnt = np.concatenate(([0], np.cumsum(gaps["count"].astype(np.int64)[order])))
