@@ -13,6 +13,7 @@
 #include "acq_fifo.h"
 #include "acq_recover.h"
 #include "acq_timer.h"
+#include "serial_sink.h"
 #include "timeutil.h"
 
 #define ACQ_TEMP_INTERVAL_NS NS_PER_SEC /* TEMP once per second (format.md §3.3) */
@@ -131,6 +132,13 @@ static void status_line(struct acq_loop *l, int64_t now)
 				"%s %s recorded %u lost %u errors %u%s", i ? ";" : "", a->chip,
 				a->cnt.recorded, a->cnt.lost, a->cnt.read_errors,
 				p->sensors[i].lost ? " (unplugged)" : a->silent ? " (silent)" : "");
+	}
+	if (p->sink && len > 0 && (size_t)len < sizeof(buf)) {
+		struct serial_sink_stats st;
+
+		serial_sink_stats(p->sink, &st);
+		snprintf(buf + len, sizeof(buf) - (size_t)len, "; serial sent %u dropped %u%s",
+			 st.sent, st.dropped, st.link_err ? " (link failed)" : "");
 	}
 	log_msg("%s", buf);
 }

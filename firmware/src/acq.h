@@ -63,6 +63,7 @@ struct acq_params {
 	int sigfd;                 /* non-blocking signalfd for SIGINT/SIGTERM (stop), SIGHUP (rotate) */
 	struct rec *rec;
 	struct rotate *rot;        /* segment rules, or NULL: one file */
+	struct serial_sink *sink;  /* the serial stream (its counters in the status line), or NULL */
 	const char *bus_path;      /* for messages */
 	bool quiet;
 	struct acq_sensor *sensors;

@@ -11,7 +11,9 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include "acq_fifo.h"
 #include "config.h"
+#include "serial_baud.h"
 #include "sysops.h"
 #include "timeutil.h"
 
@@ -29,6 +31,7 @@ enum opt_id {
 	OPT_WATERMARK, OPT_INT_ACTIVE, OPT_DURATION, OPT_STATUS_INTERVAL, OPT_OUT,
 	OPT_FSYNC_INTERVAL, OPT_ROTATE_SIZE, OPT_ROTATE_TIME, OPT_RT_PRIORITY, OPT_CPU, OPT_MLOCK,
 	OPT_USER, OPT_CONFIG, OPT_CHECK_CONFIG, OPT_SELF_TEST,
+	OPT_SERIAL, OPT_BAUD, OPT_SERIAL_ONLY,
 };
 
 /* A setter validates value and stores it; on a bad value it returns -EINVAL with the reason in
@@ -466,6 +469,34 @@ static int set_config_path(struct cli_config *c, const char *s, char *why, size_
 	return 0;
 }
 
+static int set_serial(struct cli_config *c, const char *s, char *why, size_t n)
+{
+	if (*s && s[0] != '/')
+		return fail(why, n, "expected a tty path (/dev/ttyUSB0, /dev/serial0, ...), or empty "
+				"for none");
+	if (strlen(s) >= sizeof(c->serial_path))
+		return fail(why, n, "path too long (at most %zu characters)",
+				sizeof(c->serial_path) - 1);
+	strcpy(c->serial_path, s);
+	return 0;
+}
+
+static int set_baud(struct cli_config *c, const char *s, char *why, size_t n)
+{
+	unsigned long v;
+	speed_t speed;
+
+	if (!parse_ulong(s, 10, &v) || v > UINT_MAX || serial_baud_speed((unsigned int)v, &speed) < 0)
+		return fail(why, n, "not a standard rate (%s)", serial_baud_list());
+	c->baud = (unsigned int)v;
+	return 0;
+}
+
+static int set_serial_only(struct cli_config *c, const char *s, char *why, size_t n)
+{
+	return set_bool(s ? s : "yes", &c->serial_only, why, n);
+}
+
 /* The options, in the order of --help and of the effective configuration. */
 static const struct cli_opt cli_opts[] = {
 	{ OPT_BUS, "bus", required_argument, "bus", "path", set_bus },
@@ -498,13 +529,16 @@ static const struct cli_opt cli_opts[] = {
 	{ OPT_CPU, "cpu", required_argument, "system", "cpu", set_cpu },
 	{ OPT_MLOCK, "mlock", optional_argument, "system", "mlock", set_mlock },
 	{ OPT_USER, "user", required_argument, "system", "user", set_user },
+	{ OPT_SERIAL, "serial", required_argument, "serial", "device", set_serial },
+	{ OPT_BAUD, "baud", required_argument, "serial", "baud", set_baud },
+	{ OPT_SERIAL_ONLY, "serial-only", optional_argument, "serial", "only", set_serial_only },
 	{ OPT_CONFIG, "config", required_argument, NULL, NULL, set_config_path },
 };
 
 #define CLI_N_OPTS (sizeof(cli_opts) / sizeof(cli_opts[0]))
 
 static const char *const cli_sections[] = { "bus", "gyro", "accel", "acquisition", "output",
-					    "system" };
+					    "system", "serial" };
 #define CLI_N_SECTIONS (sizeof(cli_sections) / sizeof(cli_sections[0]))
 
 void cli_print_help(FILE *f)
@@ -549,6 +583,13 @@ void cli_print_help(FILE *f)
 		"  --rotate-time S      start a new file every S seconds (s/m/h, at least 10 s); 0 = off\n"
 		"                       (default: 0)\n"
 		"  -q, --quiet          no progress or summary messages on stderr (errors still shown)\n"
+		"\n"
+		"Serial stream (docs/imulogd.md, \"Serial streaming\"):\n"
+		"  --serial TTY         also stream the recording's blocks to TTY in frames\n"
+		"                       (docs/format.md, \"Serial stream\"; default: none)\n"
+		"  --baud B             line rate, a standard rate; refused when it cannot carry the\n"
+		"                       configuration with 10 %% to spare (default: 921600)\n"
+		"  --serial-only[=yes|no]  the stream instead of a file (default: no)\n"
 		"\n"
 		"System:\n"
 		"  --rt-priority N      run under SCHED_FIFO priority N, 1..99; 0 = off (default: 0)\n"
@@ -650,6 +691,9 @@ static void print_value(FILE *f, const struct cli_config *c, enum opt_id id)
 	case OPT_CPU: fprintf(f, "%d", c->cpu); break;
 	case OPT_MLOCK: fputs(c->mlock ? "yes" : "no", f); break;
 	case OPT_USER: fputs(c->user, f); break;
+	case OPT_SERIAL: fputs(c->serial_path, f); break;
+	case OPT_BAUD: fprintf(f, "%u", c->baud); break;
+	case OPT_SERIAL_ONLY: fputs(c->serial_only ? "yes" : "no", f); break;
 	case OPT_SENSORS: case OPT_CONFIG: case OPT_CHECK_CONFIG: case OPT_SELF_TEST: break;
 	}
 }
@@ -663,7 +707,8 @@ int cli_print_config(const struct cli_config *c, FILE *f)
 			if (!cli_opts[i].section || strcmp(cli_opts[i].section, cli_sections[s]))
 				continue;
 			fprintf(f, "%s =", cli_opts[i].key);
-			if (cli_opts[i].id != OPT_USER || c->user[0]) { /* "user =": none */
+			if ((cli_opts[i].id != OPT_USER || c->user[0]) &&
+			    (cli_opts[i].id != OPT_SERIAL || c->serial_path[0])) { /* "key =": none */
 				fputc(' ', f);
 				print_value(f, c, cli_opts[i].id);
 			}
@@ -720,12 +765,12 @@ static int file_entry(void *vctx, const char *section, const char *key, const ch
 
 	if (!section)
 		return fail(why, n, "key '%s' before any [section] (sections: bus, gyro, accel, "
-				"acquisition, output, system)", key);
+				"acquisition, output, system, serial)", key);
 	for (s = 0; s < CLI_N_SECTIONS && strcmp(section, cli_sections[s]); s++)
 		;
 	if (s == CLI_N_SECTIONS)
 		return fail(why, n, "unknown section [%s] (sections: bus, gyro, accel, "
-				"acquisition, output, system)", section);
+				"acquisition, output, system, serial)", section);
 	if (!key)
 		return 0;
 	for (size_t i = 0; i < CLI_N_OPTS; i++) {
@@ -769,6 +814,7 @@ static void cli_defaults(struct cli_config *cfg)
 	cfg->fsync_interval_ns = CLI_DEFAULT_FSYNC_NS;
 	cfg->status_interval_ns = CLI_DEFAULT_STATUS_NS;
 	cfg->cpu = -1;
+	cfg->baud = SERIAL_DEFAULT_BAUD;
 }
 
 /* The getopt table: every named option of cli_opts, then the plain flags. */
@@ -852,6 +898,39 @@ static int cli_pass(int argc, char **argv, struct cli_config *cfg, int pass, cha
 	return 0;
 }
 
+/* What the configured recording streams per second (serial_baud.h). */
+static void serial_load_of(const struct cli_config *cfg, struct serial_load *l)
+{
+	unsigned int wm = cfg->fifo_watermark ? cfg->fifo_watermark
+					      : acq_fifo_default_watermark(cfg->rate_hz);
+
+	*l = (struct serial_load){
+		.rate_hz = cfg->rate_hz,
+		.n_sensors = (cfg->use_gyro ? 1u : 0u) + (cfg->use_accel ? 1u : 0u),
+		.n_temp = cfg->use_gyro ? 1u : 0u, /* the FXAS21002C's TEMP register */
+		.fifo_watermark = cfg->mode == ACQ_MODE_FIFO ? wm : 0,
+		.flush_interval_ns = cfg->fsync_interval_ns < 1000000000LL ? cfg->fsync_interval_ns
+									 : 1000000000LL,
+		.status_interval_ns = cfg->status_interval_ns,
+	};
+}
+
+/* The serial options together: a stream needs a tty, and its rate must carry it. */
+static int check_serial(const struct cli_config *cfg, char *err, size_t n)
+{
+	struct serial_load l;
+
+	if (cfg->serial_only && !cfg->serial_path[0])
+		return fail(err, n, "--serial-only needs --serial TTY");
+	if (cfg->serial_only && (cfg->rotate_bytes || cfg->rotate_interval_ns))
+		return fail(err, n, "--serial-only writes no file to rotate (--rotate-size, "
+			    "--rotate-time)");
+	if (!cfg->serial_path[0])
+		return 0;
+	serial_load_of(cfg, &l);
+	return serial_baud_check(cfg->baud, &l, err, n) < 0 ? -EINVAL : 0;
+}
+
 /* Checks across options, after the file and the command line. */
 static int cli_validate(const struct cli_config *cfg, char *err, size_t n)
 {
@@ -867,6 +946,8 @@ static int cli_validate(const struct cli_config *cfg, char *err, size_t n)
 	if ((cfg->action == CLI_RUN || cfg->action == CLI_CHECK_CONFIG) &&
 	    acq_mode_parse(acq_mode_name(cfg->mode), &m) == -ENOSYS)
 		return fail(err, n, "--mode %s is not built into this imulogd", acq_mode_name(cfg->mode));
+	if (cfg->action == CLI_RUN || cfg->action == CLI_CHECK_CONFIG)
+		return check_serial(cfg, err, n);
 	return 0;
 }
 

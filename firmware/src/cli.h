@@ -83,6 +83,9 @@ struct cli_config {
 	int cpu;                         /* --cpu N, pin to CPU N; -1 = off */
 	bool mlock;                      /* --mlock: mlockall(MCL_CURRENT|MCL_FUTURE) */
 	char user[64];                   /* --user NAME: drop to it after opening devices; "" = none */
+	char serial_path[256];           /* --serial TTY: stream the recording there; "" = none */
+	unsigned int baud;               /* --baud B: a standard rate (default 921600) */
+	bool serial_only;                /* --serial-only: the stream instead of a file */
 };
 
 /* Defaults, then the file named by --config (if any), then the command line; then the cross-field

@@ -21,6 +21,7 @@
 #include "recorder.h"
 #include "rotate.h"
 #include "selftest.h"
+#include "serial_sink.h"
 #include "sysops.h"
 #include "timeutil.h"
 
@@ -84,6 +85,36 @@ static int64_t frame_read_ns(const struct xport *xp, uint8_t addr, uint8_t reg /
 	return best == INT64_MAX ? 0 : best * 93 / 39;
 }
 
+/* The serial stream's tty (serial_sink.h), opened with the other devices; NULL without
+ * --serial. Its queue holds SERIAL_QUEUE_SECONDS of the line rate, at least the minimum. */
+static struct serial_sink *open_serial(const struct cli_config *cfg)
+{
+	size_t queue = (size_t)cfg->baud / 10u * SERIAL_QUEUE_SECONDS;
+	struct serial_sink *sink;
+	int err;
+
+	if (!cfg->serial_path[0])
+		return NULL;
+	err = serial_sink_open(cfg->serial_path, cfg->baud,
+			       queue > SERIAL_QUEUE_MIN_BYTES ? queue : SERIAL_QUEUE_MIN_BYTES, &sink);
+	if (err == -ENOTTY)
+		die(EXIT_OUTPUT, "serial port %s is not a terminal", cfg->serial_path);
+	if (err < 0)
+		die_errno(EXIT_OUTPUT, err, "cannot open serial port %s", cfg->serial_path);
+	return sink;
+}
+
+/* The stream's summary at the end (not quiet), or its failure (always). */
+static void serial_summary(const struct cli_config *cfg, const struct serial_sink_stats *st)
+{
+	if (st->link_err)
+		log_msg("serial %s failed: %s; the stream ended there (%u frames not sent)",
+			cfg->serial_path, strerror(-st->link_err), st->dropped);
+	else if (!cfg->quiet)
+		log_msg("serial %s: sent %u frames (%llu bytes), dropped %u", cfg->serial_path,
+			st->sent, (unsigned long long)st->bytes_sent, st->dropped);
+}
+
 static uint64_t random_id(void)
 {
 	uint64_t id;
@@ -106,6 +137,8 @@ int main(int argc, char **argv)
 	struct acq_params ap;
 	struct acq_outcome out;
 	struct rec *rec;
+	struct serial_sink *sink;
+	struct serial_sink_stats sst;
 	sigset_t sigs;
 	unsigned int n = 0, wm;
 	int sigfd, err, rerr;
@@ -157,6 +190,9 @@ int main(int argc, char **argv)
 		i2c_dev_describe_open_error(err, cfg.bus_path, msg, sizeof(msg));
 		die(EXIT_SETUP, "%s", msg);
 	}
+
+	/* 3b. The serial stream's tty, if any (a device: opened before privileges are dropped). */
+	sink = open_serial(&cfg);
 
 	/* 4. Probe, reset and configure each chip (datasheet order; see the drivers), with the
 	 *    FIFO and interrupts the mode needs; open their INT lines. */
@@ -222,9 +258,19 @@ int main(int argc, char **argv)
 	hdr.file_id = random_id();
 	hdr.recording_id = hdr.file_id;
 	hdr.segment_index = 0;
-	struct rec_opts ropts = { .fsync_interval_ns = cfg.fsync_interval_ns };
+	struct rec_opts ropts = { .fsync_interval_ns = cfg.fsync_interval_ns, .sink = sink };
 
 	rec = NULL;
+	if (cfg.serial_only) { /* the stream instead of a file: the blocks go to /dev/null */
+		int nfd = open("/dev/null", O_WRONLY | O_CLOEXEC);
+
+		snprintf(path, sizeof(path), "%s", "/dev/null");
+		if (nfd < 0)
+			die_errno(EXIT_INTERNAL, -errno, "/dev/null");
+		rec = rec_open_fd(nfd, path, &hdr, &ropts, &err);
+		if (!rec)
+			die_errno(EXIT_INTERNAL, err, "cannot start the stream");
+	}
 	for (unsigned int attempt = 0; !rec && attempt < OUT_ATTEMPTS; attempt++) {
 		bool is_dir;
 
@@ -247,8 +293,13 @@ int main(int argc, char **argv)
 	if (!rec)
 		die(EXIT_OUTPUT, "%u recordings already started in %s in the same second", OUT_ATTEMPTS,
 		    cfg.out);
-	printf("recording to %s\n", path);
+	if (cfg.serial_only)
+		printf("streaming to %s (no file)\n", cfg.serial_path);
+	else
+		printf("recording to %s\n", path);
 	fflush(stdout);
+	if (sink && !cfg.quiet && !cfg.serial_only)
+		log_msg("streaming to %s at %u baud", cfg.serial_path, cfg.baud);
 	struct rotate rot;
 
 	if (rotate_init(&rot, path, cfg.rotate_bytes, cfg.rotate_interval_ns, time_mono_ns()) < 0)
@@ -258,7 +309,8 @@ int main(int argc, char **argv)
 	ap = (struct acq_params){ .mode = cfg.mode, .rate_hz = cfg.rate_hz, .fifo_watermark = wm,
 				  .duration_ns = cfg.duration_ns,
 				  .status_interval_ns = cfg.status_interval_ns, .sigfd = sigfd,
-				  .rec = rec, .rot = &rot, .bus_path = cfg.bus_path,
+				  .rec = rec, .rot = cfg.serial_only ? NULL : &rot,
+				  .sink = sink, .bus_path = cfg.bus_path,
 				  .quiet = cfg.quiet,
 				  .sensors = acq, .n_sensors = n };
 	if (!cfg.quiet) {
@@ -278,6 +330,10 @@ int main(int argc, char **argv)
 	err = rec_close(rec, ends, out.stop_reason, time_mono_ns());
 	if (!rerr)
 		rerr = err;
+	if (sink) { /* after the END block: what is queued goes out while the link takes it */
+		serial_sink_close(sink, SERIAL_CLOSE_WAIT_MS, &sst);
+		serial_summary(&cfg, &sst);
+	}
 
 	/* 8. Leave the chips in Standby (best effort) and release the bus. */
 	for (unsigned int i = 0; i < n; i++) {

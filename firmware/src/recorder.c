@@ -4,12 +4,16 @@
 #include <errno.h>
 #include <fcntl.h>
 #include <stdbool.h>
+#include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 #include <unistd.h>
 
 #include "crc32.h"
 #include "rec_writer.h"
+#include "serial_baud.h"
+#include "serial_frame.h"
+#include "serial_sink.h"
 
 static const uint8_t rec_magic[8] = { 0x89, 'I', 'M', 'U', 'L', 'O', 'G', 0x0A };
 static const uint8_t rec_sync[8] = { 0xA5, 0x5A, 'I', 'M', 'B', 'L', 'K', 0x0D };
@@ -50,6 +54,10 @@ struct rec {
 	uint8_t *hdr;     /* the encoded header, re-used (patched) for the next segment */
 	size_t hdr_len;
 	struct pending p[P_COUNT];
+	struct serial_sink *sink;   /* or NULL */
+	int64_t last_hdr_ns;        /* when the header was last sent to the sink */
+	int64_t last_drop_event_ns; /* when the last STREAM_DROP EVENT was written */
+	uint32_t drops_reported;    /* the sink's drop count in that EVENT */
 };
 
 /* ---- little-endian encoding ---- */
@@ -259,8 +267,12 @@ static int emit(struct rec *r, const uint8_t *const bufs[], const size_t lens[],
 	}
 	if (err < 0)
 		return fail(r, err);
-	for (unsigned int i = 0; i < n; i++)
+	for (unsigned int i = 0; i < n; i++) {
 		r->bytes += lens[i];
+		if (r->sink) /* a frame the stream cannot take is counted there, never waited for */
+			(void)serial_sink_send(r->sink, bufs[i] == r->hdr ? SFRAME_HEADER : SFRAME_BLOCK,
+					       bufs[i], lens[i]);
+	}
 	r->block_seq += n_blocks;
 	r->dirty = !sync;
 	return 0;
@@ -429,6 +441,28 @@ int rec_drain(struct rec *r, uint8_t sensor_id, uint32_t seq_first, uint16_t n_s
 	return after_append(r, P_DRAIN);
 }
 
+#define STREAM_DROP_EVENT_NS 1000000000LL /* at most one STREAM_DROP EVENT a second */
+
+/* The serial stream's time rules: the header again every SERIAL_HEADER_INTERVAL_NS (a receiver
+ * that joins late or lost it can start), and a STREAM_DROP EVENT at most once a second while
+ * frames are being dropped. */
+static int stream_tick(struct rec *r, int64_t now_ns)
+{
+	uint32_t dropped = serial_sink_dropped(r->sink);
+	char text[48];
+
+	if (now_ns - r->last_hdr_ns >= SERIAL_HEADER_INTERVAL_NS) {
+		(void)serial_sink_send(r->sink, SFRAME_HEADER, r->hdr, r->hdr_len);
+		r->last_hdr_ns = now_ns;
+	}
+	if (dropped == r->drops_reported || now_ns - r->last_drop_event_ns < STREAM_DROP_EVENT_NS)
+		return 0;
+	snprintf(text, sizeof(text), "serial stream: %u frames dropped", dropped);
+	r->drops_reported = dropped;
+	r->last_drop_event_ns = now_ns;
+	return rec_event(r, REC_SENSOR_NONE, REC_EVENT_STREAM_DROP, now_ns, text);
+}
+
 int rec_tick(struct rec *r, int64_t now_ns)
 {
 	bool sync = now_ns - r->last_fsync_ns >= r->fsync_interval_ns, flush = sync;
@@ -436,6 +470,11 @@ int rec_tick(struct rec *r, int64_t now_ns)
 
 	if (check(r))
 		return r->err;
+	if (r->sink) {
+		err = stream_tick(r, now_ns);
+		if (err < 0 && err != -ENOBUFS)
+			return err;
+	}
 	for (int i = 0; i < P_COUNT && !flush; i++)
 		flush = r->p[i].n && now_ns - r->p[i].first_ns >= REC_FLUSH_INTERVAL_NS;
 	if (!flush)
@@ -504,6 +543,9 @@ struct rec *rec_open_fd(int fd, const char *path, const struct rec_header *h,
 	}
 	r->n_sensors = h->n_sensors;
 	r->last_fsync_ns = h->t0_mono_ns;
+	r->sink = o->sink;
+	r->last_hdr_ns = h->t0_mono_ns;
+	r->last_drop_event_ns = h->t0_mono_ns - STREAM_DROP_EVENT_NS;
 	r->fsync_interval_ns = o->fsync_interval_ns > 0 ? o->fsync_interval_ns : REC_FSYNC_INTERVAL_NS;
 	r->path = strdup(path ? path : "");
 	e = r->path ? 0 : -ENOMEM;

@@ -101,6 +101,7 @@ enum rec_event_code {
 	REC_EVENT_CHIP_LOST = 6,
 	REC_EVENT_ROTATE = 7,
 	REC_EVENT_STATUS = 8,
+	REC_EVENT_STREAM_DROP = 9, /* the serial stream dropped frames (text: how many so far) */
 };
 
 enum rec_acq_mode { REC_ACQ_UNKNOWN = 0, REC_ACQ_TIMER = 1, REC_ACQ_DRDY = 2, REC_ACQ_FIFO = 3 };
@@ -132,10 +133,18 @@ struct rec_header {
 	uint32_t segment_index;     /* 0, 1, ... */
 };
 
+struct serial_sink;
+
 struct rec_opts {
 	int64_t fsync_interval_ns;  /* 0 = REC_FSYNC_INTERVAL_NS (1 s) */
 	size_t queue_bytes;         /* writer-thread queue; 0 = default REC_QUEUE_BYTES (16 MiB) */
 	bool no_thread;             /* write in the caller's thread (unit tests, golden files) */
+	/* The serial stream (serial_sink.h), or NULL: every header and block handed to the writer
+	 * is also sent as a frame, in the same order; rec_tick sends the header again every
+	 * SERIAL_HEADER_INTERVAL_NS and writes a STREAM_DROP EVENT (at most once a second) when
+	 * the stream has dropped frames since the last one. The caller owns the sink and closes it
+	 * after rec_close. */
+	struct serial_sink *sink;
 };
 
 /* Per-sensor totals for the END record. */
