@@ -5,7 +5,9 @@ Each subcommand is a thin wrapper around an importable function returning a JSON
 :func:`imulog.cmd_analyze.analyze_report`); the analysis itself lives in the library modules
 (:mod:`imulog.series`, :mod:`imulog.analysis`, :mod:`imulog.noise`, :mod:`imulog.ci`). Errors are
 one line on stderr, ``imulog: <message>``; exit status 0 success, 1 bad input file (or data unfit
-for the request), 2 usage error, 4 ``analyze --strict`` and a validity check warned.
+for the request), 2 usage error, 4 ``analyze --strict`` and a validity check warned;
+``capture`` (:mod:`imulog.cmd_capture`, the serial stream of ``imulogd --serial``) has its own
+(3: the link went away).
 """
 
 from __future__ import annotations
@@ -28,6 +30,7 @@ from .cliutil import positive_int as _positive_int
 from .cliutil import tau_list as _tau_list
 from .cmd_allan import allan_report, plot_allan, print_allan
 from .cmd_analyze import analyze_report, plot_analyze, print_analyze
+from .cmd_capture import add_capture_parser, capture_command
 from .cmd_export import EXIT_REFUSED, add_export_parser, export_command
 from .cmd_info import info_report, print_info
 from .cmd_jitter import jitter_report, print_jitter
@@ -119,6 +122,7 @@ def build_parser() -> argparse.ArgumentParser:
                     help="exit with status 4 when a validity check warns (the run was not a "
                          "static, stable, complete record); the report is still written")
     add_export_parser(sub)
+    add_capture_parser(sub)
     from . import cmd_report  # the report command keeps its options with it
 
     cmd_report.add_parser(sub)
@@ -149,6 +153,9 @@ def _run(args: argparse.Namespace) -> None:
         from .cmd_report import run as run_report
 
         run_report(args)
+        return
+    if args.command == "capture":  # its own exit statuses (cmd_capture)
+        args.exit_status = capture_command(args)
         return
     if getattr(args, "plot", None):  # output paths and optional packages before any work
         check_output_path(args.plot, "--plot")
@@ -234,7 +241,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     except ValueError as e:
         print(f"imulog: {args.file}: {e}", file=sys.stderr)
         return 1
-    return 0
+    return int(getattr(args, "exit_status", 0))
 
 
 if __name__ == "__main__":

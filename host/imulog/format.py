@@ -118,6 +118,7 @@ EVENT_CODES = {
     6: "CHIP_LOST",
     7: "ROTATE",
     8: "STATUS",
+    9: "STREAM_DROP",
 }
 
 
