@@ -374,7 +374,7 @@ def _open_port(port: str, baud: int) -> Port:
     import serial  # pyserial
 
     try:
-        return serial.Serial(port, baud, timeout=0.1)
+        return serial.serial_for_url(port, baud, timeout=0.1)
     except (serial.SerialException, ValueError) as e:
         raise CaptureError(f"cannot open serial port {port}: {e}") from None
 
