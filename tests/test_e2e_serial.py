@@ -24,10 +24,9 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from simrun import IMULOGD, IMUSIM, run
-
 from imulog.capture import FRAME_BLOCK, decode_frame
 from imulog.reader import Recording
+from simrun import IMULOGD, IMUSIM, run
 
 SAMPLE = 1
 

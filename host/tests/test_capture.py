@@ -254,7 +254,7 @@ def test_capture_stops_cleanly_mid_recording(tmp_path: Path, event: BaseExceptio
 
 
 def test_capture_duration(tmp_path: Path) -> None:
-    header, blocks = _split(GOLDEN)
+    header, _ = _split(GOLDEN)
     res, _ = _run(tmp_path, [C.encode_frame(C.FRAME_HEADER, 0, 0, header)] + [b"\x00"] * 100,
                   duration_s=1.0)
     assert res.stop == "--duration 1 s reached" and not res.link_lost
