@@ -196,7 +196,7 @@ static void test_error_classes(void **state)
 	(void)state;
 	expect_error("[bus]\npath = /dev/i2c-1\n[gyroscope]\nrange = 250\n",
 		     "F:3: unknown section [gyroscope] (sections: bus, gyro, accel, acquisition, "
-		     "output, system)");
+		     "output, system, serial)");
 	expect_error("[gyro]\nrange = 250\nodr = 200\n",
 		     "F:3: unknown key 'odr' in [gyro] (keys: enabled, address, range, int)");
 	expect_error("[acquisition]\nrate = 200\n\nrate = 400\n",
@@ -218,7 +218,7 @@ static void test_error_classes(void **state)
 		     "or 0 (off)");
 	expect_error("[output]\nout =\n", "F:2: invalid [output] out '': empty path");
 	expect_error("rate = 200\n", "F:1: key 'rate' before any [section] (sections: bus, gyro, "
-		     "accel, acquisition, output, system)");
+		     "accel, acquisition, output, system, serial)");
 	expect_error("[gyro\n", "F:1: section header '[gyro' lacks its closing ']'");
 	expect_error("[]\n", "F:1: invalid section name '[]' (letters, digits, '_', '-')");
 	expect_error("[gyro]\n = 1\n", "F:2: invalid key '' before '='");
