@@ -24,7 +24,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from imulog.capture import FRAME_BLOCK, decode_frame
+from imulog.capture import FRAME_BLOCK, decode_frame, split_recording
 from imulog.reader import Recording
 from simrun import IMULOGD, IMUSIM, run
 
@@ -168,16 +168,16 @@ def _start_capture(port: str, out: Path, *args: str) -> subprocess.Popen[str]:
     return p
 
 
-def _blocks(path: Path) -> tuple[bytes, list[bytes]]:
-    """The header and the blocks of an undamaged recording, in file order."""
-    data = path.read_bytes()
-    hlen = struct.unpack_from("<I", data, 12)[0]
-    blocks, pos = [], hlen
-    while pos < len(data):
-        n = 32 + struct.unpack_from("<I", data, pos + 20)[0]
-        blocks.append(data[pos:pos + n])
-        pos += n
-    return data[:hlen], blocks
+def _capture_daemon_run(relay: Relay, tmp_path: Path, exit_status: int) -> tuple[dict, str]:
+    """Capture on the relay's far side while the daemon records 10 s into own.imlog (and
+    streams); the capture's JSON summary and stderr, after checking both exit statuses."""
+    p = _start_capture(relay.capture_port, tmp_path / "cap.imlog", "--idle-timeout", "60")
+    relay.go.set()
+    d = run(_daemon(relay.daemon_port, tmp_path / "own.imlog", "--duration", "10"))
+    assert d.returncode == 0, d.stderr
+    out, err = p.communicate(timeout=60)
+    assert p.returncode == exit_status, err
+    return json.loads(out), err
 
 
 def _samples(path: Path) -> dict[int, dict[int, tuple]]:
@@ -205,18 +205,12 @@ def test_capture_equals_file_except_the_damaged_frames(tmp_path: Path, relay_fac
     stops by itself at the END block."""
     relay = relay_factory(damage={2: "drop", 4: "flip"}, garbage_after=(1, 6))
     cap, own = tmp_path / "cap.imlog", tmp_path / "own.imlog"
-    p = _start_capture(relay.capture_port, cap, "--idle-timeout", "60")
-    relay.go.set()
-    d = run(_daemon(relay.daemon_port, own, "--duration", "10"))
-    assert d.returncode == 0, d.stderr
-    out, err = p.communicate(timeout=60)
-    assert p.returncode == 0, err
-    doc = json.loads(out)
+    doc, err = _capture_daemon_run(relay, tmp_path, 0)
     assert doc["ended"] and doc["bad_frames"] == 4, doc
     assert doc["missing_frames"] == 2 and doc["daemon_dropped"] == 0, doc
     assert "the recording ended" in err and "bad frames 4" in err
 
-    hdr, blocks = _blocks(own)
+    hdr, blocks = split_recording(own.read_bytes())
     assert len(relay.damaged_blocks) == 2
     kept = [b for b in blocks if b not in relay.damaged_blocks]
     assert len(kept) == len(blocks) - 2
@@ -234,14 +228,8 @@ def test_cut_cable_stops_the_capture_with_a_clear_line(tmp_path: Path, relay_fac
     the file readable up to its last block; the daemon records on, its file complete."""
     relay = relay_factory(cut_after=3)
     cap, own = tmp_path / "cap.imlog", tmp_path / "own.imlog"
-    p = _start_capture(relay.capture_port, cap, "--idle-timeout", "60")
-    relay.go.set()
-    d = run(_daemon(relay.daemon_port, own, "--duration", "10"))
-    assert d.returncode == 0, d.stderr
-    out, err = p.communicate(timeout=60)
-    assert p.returncode == 3, err
+    doc, err = _capture_daemon_run(relay, tmp_path, 3)
     assert "went away (cable cut?)" in err
-    doc = json.loads(out)
     assert doc["link_lost"] and not doc["ended"] and doc["bad_frames"] == 0
     got, want = _samples(cap), _samples(own)
     assert sum(map(len, got.values())) > 0, json.dumps(doc)

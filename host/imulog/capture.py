@@ -42,6 +42,7 @@ __all__ = [
     "decode_frame",
     "encode_frame",
     "segment_path",
+    "split_recording",
 ]
 
 FRAME_HEADER = 1
@@ -181,6 +182,25 @@ class FrameReader:
             except FrameError as e:
                 self.bad[e.reason] += 1
         return out
+
+
+def split_recording(data: bytes) -> tuple[bytes, list[bytes]]:
+    """The file header and the blocks of an undamaged recording, in file order: the bodies of
+    the frames ``imulogd --serial`` sends for it (to replay a file as a stream, or to compare a
+    capture with the daemon's file). :class:`ValueError` if the blocks do not tile the file."""
+    if len(data) < 16 or data[:8] != _MAGIC:
+        raise ValueError("not an imulog recording")
+    hlen = struct.unpack_from("<I", data, 12)[0]
+    blocks, pos = [], hlen
+    while pos < len(data):
+        if data[pos:pos + 8] != _SYNC or pos + 32 > len(data):
+            raise ValueError(f"no whole block at offset {pos}")
+        end = pos + 32 + struct.unpack_from("<I", data, pos + 20)[0]
+        if end > len(data):
+            raise ValueError(f"the block at offset {pos} runs past the end")
+        blocks.append(data[pos:end])
+        pos = end
+    return data[:hlen], blocks
 
 
 def segment_path(first: Path, index: int) -> Path:

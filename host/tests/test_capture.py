@@ -21,14 +21,7 @@ GOLDEN = DATA / "golden-v1.1.imlog"  # 26 blocks of every type, ending with END
 
 
 def _split(path: Path) -> tuple[bytes, list[bytes]]:
-    data = path.read_bytes()
-    hlen = struct.unpack_from("<I", data, 12)[0]
-    blocks, pos = [], hlen
-    while pos < len(data):
-        n = 32 + struct.unpack_from("<I", data, pos + 20)[0]
-        blocks.append(data[pos:pos + n])
-        pos += n
-    return data[:hlen], blocks
+    return C.split_recording(path.read_bytes())
 
 
 def _stream(header: bytes, blocks: list[bytes], every: int = 5) -> list[bytes]:
@@ -179,6 +172,17 @@ def test_assembler_follows_segments_and_stops_at_another_recording(tmp_path: Pat
     assert res.files == [str(out), str(tmp_path / "c.s001.imlog")]
     assert (tmp_path / "c.s001.imlog").read_bytes() == seg1 + blocks[1]
     assert C.segment_path(Path("/a/run"), 12) == Path("/a/run.s012")
+
+
+def test_split_recording_refuses_what_is_not_whole_blocks() -> None:
+    header, blocks = _split(GOLDEN)
+    assert header + b"".join(blocks) == GOLDEN.read_bytes() and len(blocks) == 26
+    with pytest.raises(ValueError, match="not an imulog recording"):
+        C.split_recording(b"hello")
+    with pytest.raises(ValueError, match="runs past the end"):
+        C.split_recording(GOLDEN.read_bytes()[:-1])
+    with pytest.raises(ValueError, match="no whole block at offset 480"):
+        C.split_recording(header + b"x" * 40)
 
 
 def test_assembler_refuses_to_overwrite(tmp_path: Path) -> None:
