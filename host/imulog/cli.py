@@ -6,7 +6,9 @@ Each subcommand is a thin wrapper around an importable function returning a JSON
 (:mod:`imulog.series`, :mod:`imulog.analysis`, :mod:`imulog.noise`, :mod:`imulog.ci`). Errors are
 one line on stderr, ``imulog: <message>``; exit status 0 success, 1 bad input file (or data unfit
 for the request), 2 usage error, 4 ``analyze --strict`` and a validity check warned; ``probe``
-has its own (:mod:`imulog.cmd_probe`: 0 pass, 1 a chip failed, 2 could not test).
+has its own (:mod:`imulog.cmd_probe`: 0 pass, 1 a chip failed, 2 could not test), and so has
+``capture`` (:mod:`imulog.cmd_capture`, the serial stream of ``imulogd --serial``; 3: the link
+went away).
 """
 
 from __future__ import annotations
@@ -29,6 +31,7 @@ from .cliutil import positive_int as _positive_int
 from .cliutil import tau_list as _tau_list
 from .cmd_allan import allan_report, plot_allan, print_allan
 from .cmd_analyze import analyze_report, plot_analyze, print_analyze
+from .cmd_capture import add_capture_parser, capture_command
 from .cmd_export import EXIT_REFUSED, add_export_parser, export_command
 from .cmd_info import info_report, print_info
 from .cmd_jitter import jitter_report, print_jitter
@@ -120,6 +123,7 @@ def build_parser() -> argparse.ArgumentParser:
                     help="exit with status 4 when a validity check warns (the run was not a "
                          "static, stable, complete record); the report is still written")
     add_export_parser(sub)
+    add_capture_parser(sub)
     from . import cmd_report  # the report command keeps its options with it
 
     cmd_report.add_parser(sub)
@@ -158,6 +162,9 @@ def _run(args: argparse.Namespace) -> None:
         from .cmd_report import run as run_report
 
         run_report(args)
+        return
+    if args.command == "capture":  # its own exit statuses (cmd_capture)
+        args.status = capture_command(args)
         return
     if getattr(args, "plot", None):  # output paths and optional packages before any work
         check_output_path(args.plot, "--plot")
