@@ -112,12 +112,13 @@ void sim_fxas_sample_true(struct fxas *f, uint64_t k, double v[3])
 	sim_signal_value(&f->sig, f->hooks.run, k, sim_fxas_odr_hz(f), 1.0, v);
 }
 
-/* What the chip adds on top of the signal: the self-test deflection (CTRL_REG1.ST). */
+/* What the chip adds on top of the signal: the self-test deflection (CTRL_REG1.ST), times the
+ * scene's self_test_scale. */
 static void fxas_add_deflection(const struct fxas *f, double v[3])
 {
 	if (f->reg[FXAS_REG_CTRL_REG1] & FXAS_CTRL1_ST)
 		for (unsigned a = 0; a < 3; a++)
-			v[a] += FXAS_ST_DPS;
+			v[a] += FXAS_ST_DPS * f->cfg.self_test_scale;
 }
 
 static void fxas_make_sample(struct fxas *f, uint64_t k, int16_t out[3])

@@ -123,14 +123,14 @@ void sim_mma_sample_true(struct mma *m, uint64_t k, double v[3])
 }
 
 /* What the chip adds on top of the signal: OFF_X/Y/Z (2 mg/LSB, unverified) and the
- * self-test deflection (CTRL_REG2.ST). */
+ * self-test deflection (CTRL_REG2.ST) times the scene's self_test_scale. */
 static void mma_add_deflection(const struct mma *m, double v[3])
 {
 	static const double st[3] = { MMA_ST_X_G, MMA_ST_Y_G, MMA_ST_Z_G };
 	bool on = m->reg[MMA_REG_CTRL_REG2] & MMA_CTRL2_ST;
 
 	for (unsigned a = 0; a < 3; a++)
-		v[a] += (double)(int8_t)m->reg[MMA_REG_OFF_X + a] * 0.002 + (on ? st[a] : 0.0);
+		v[a] += (double)(int8_t)m->reg[MMA_REG_OFF_X + a] * 0.002 + (on ? st[a] * m->cfg.self_test_scale : 0.0);
 }
 
 static void mma_make_sample(struct mma *m, uint64_t k, int16_t out[3])

@@ -51,6 +51,7 @@ void scenario_defaults(struct scenario *s)
 	s->gyro.temperature_c = 25.0;
 	s->gyro.reset_time_ms = 1.0;
 	s->gyro.reset_write_acked = false;
+	s->gyro.self_test_scale = 1.0;
 
 	s->accel.present = true;
 	s->accel.address = 0x1D;
@@ -65,6 +66,7 @@ void scenario_defaults(struct scenario *s)
 	s->accel.temperature_c = 25.0;
 	s->accel.reset_time_ms = 1.0;
 	s->accel.reset_write_acked = true;
+	s->accel.self_test_scale = 1.0;
 	scn_signal_defaults(&s->gyro.sig);
 	scn_signal_defaults(&s->accel.sig);
 	scn_gpio_defaults(&s->gpio);
@@ -164,7 +166,7 @@ enum key_id {
 	K_SEED, K_BUS, K_MONOTONIC_START, K_START_TIME, K_BUS_SPEED_HZ,
 	/* [gyro], [accel] */
 	K_PRESENT, K_ADDRESS, K_WHO_AM_I, K_ODR_ERROR_PPM, K_BIAS, K_WHITE_NOISE, K_GRAVITY,
-	K_TEMPERATURE_C, K_RESET_TIME_MS, K_RESET_WRITE_ACKED,
+	K_TEMPERATURE_C, K_RESET_TIME_MS, K_RESET_WRITE_ACKED, K_SELF_TEST_SCALE,
 	/* [gyro], [accel]: the noise model (signal.c) */
 	K_BIAS_INSTABILITY, K_FLICKER_BAND_S, K_RATE_RANDOM_WALK, K_RATE_RAMP, K_BIAS_TEMPCO,
 	K_TEMPERATURE_RAMP, K_TEMPERATURE_SINE, K_VIBRATION, K_MOTION, K_ODR_DRIFT,
@@ -302,6 +304,9 @@ static const struct key_def keys[K_N] = {
 	[K_RESET_WRITE_ACKED] = { "reset_write_acked", IN(SEC_GYRO), STYLE_CORE, KIND_BOOL,
 				  CHIP(reset_write_acked), .unit = "",
 				  .bad = "reset_write_acked must be yes or no" },
+	[K_SELF_TEST_SCALE] = { "self_test_scale", CORE_CHIP, KIND_DOUBLE, CHIP(self_test_scale),
+				.lo = 0, .hi = 10, .unit = "", .bad = one_number,
+				.range = "self_test_scale must be within 0..10" },
 
 	[K_BIAS_INSTABILITY] = { "bias_instability", SIGNAL, KIND_TRIPLE,
 				 CHIP(sig.bias_instability), .lo = 0, .broadcast = true,

@@ -48,6 +48,7 @@ struct scn_chip {
 	double temperature_c;   /* temperature at t = 0 (profile: sig); gyro: TEMP register */
 	double reset_time_ms;   /* gyro: boot time after RST (RST reads 1); accel: NACK window */
 	bool reset_write_acked; /* gyro only: does the write that sets RST get its ACK? */
+	double self_test_scale; /* multiplies the modelled self-test deflection (0..10; 1) */
 	struct scn_signal sig;  /* noise, temperature, vibration, motion, clock drift (below) */
 };
 

@@ -472,6 +472,43 @@ static void test_quantise_saturate(void **state)
 	assert_int_equal(b[6] & 3, 0);
 }
 
+/* self_test_scale multiplies the self-test deflection: quiet chips, zero bias and gravity, the
+ * self-test bit set; sample 0 is scale x the model's deflection. */
+static void test_self_test_scale(void **state)
+{
+	struct rig *r = *state;
+	static const double scales[] = { 0.0, 0.5, 2.0 };
+	uint8_t b[7];
+
+	memset(r->scn.gyro.bias, 0, sizeof(r->scn.gyro.bias));
+	memset(r->scn.gyro.white_noise, 0, sizeof(r->scn.gyro.white_noise));
+	memset(r->scn.accel.bias, 0, sizeof(r->scn.accel.bias));
+	memset(r->scn.accel.white_noise, 0, sizeof(r->scn.accel.white_noise));
+	memset(r->scn.accel.gravity, 0, sizeof(r->scn.accel.gravity));
+	for (unsigned i = 0; i < 3; i++) {
+		r->scn.gyro.self_test_scale = scales[i];
+		r->scn.accel.self_test_scale = scales[i];
+		sim_fxas_init(&r->g, &r->scn.gyro, 1, 0);
+		sim_mma_init(&r->a, &r->scn.accel, 1, 0);
+		/* FXAS +-250 dps, 200 Hz, CTRL_REG1.ST with ACTIVE: 8191 LSB x scale */
+		assert_int_equal(wr1(&r->g.chip, FXAS_REG_CTRL_REG0, 0x03, 0), 0);
+		assert_int_equal(wr1(&r->g.chip, FXAS_REG_CTRL_REG1, (uint8_t)(2 << 2 | 0x22), 0), 0);
+		assert_int_equal(r->g.chip.ops->read(&r->g.chip, 0, b, 7, sample_time(&r->g.sc, 0)),
+				 0);
+		for (unsigned ax = 0; ax < 3; ax++)
+			assert_int_equal((int16_t)(b[1 + 2 * ax] << 8 | b[2 + 2 * ax]),
+					 (int)lround(8191 * scales[i]));
+		/* MMA +-2 g (twice the +-4 g counts), CTRL_REG2.ST: X 181, Y 255, Z 2031 x 2 x scale */
+		assert_int_equal(wr1(&r->a.chip, MMA_REG_CTRL_REG2, 0x82, 0), 0);
+		assert_int_equal(wr1(&r->a.chip, MMA_REG_CTRL_REG1, (uint8_t)(3 << 3 | 0x05), 0), 0);
+		assert_int_equal(r->a.chip.ops->read(&r->a.chip, 0, b, 7, sample_time(&r->a.sc, 0)),
+				 0);
+		assert_int_equal((int16_t)(b[1] << 8 | b[2]) >> 2, (int)lround(362 * scales[i]));
+		assert_int_equal((int16_t)(b[3] << 8 | b[4]) >> 2, (int)lround(510 * scales[i]));
+		assert_int_equal((int16_t)(b[5] << 8 | b[6]) >> 2, (int)lround(4062 * scales[i]));
+	}
+}
+
 /* Sample standard deviation per axis of n consecutive samples read through the registers. */
 static void measured_sigma(struct chip *c, const struct sample_clock *sc, uint64_t k0,
 			   int shift, double lsb, unsigned n, double sigma[3])
@@ -580,6 +617,7 @@ int main(void)
 		cmocka_unit_test_setup(test_rng_determinism, rig_setup),
 		cmocka_unit_test_setup(test_quantise_saturate, rig_setup),
 		cmocka_unit_test_setup(test_white_noise_sigma, rig_setup),
+		cmocka_unit_test_setup(test_self_test_scale, rig_setup),
 		cmocka_unit_test_setup(test_fifo_basic, rig_setup),
 	};
 	return cmocka_run_group_tests(tests, NULL, NULL);

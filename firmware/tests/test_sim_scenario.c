@@ -58,6 +58,7 @@ static void test_every_key_lands_in_its_member(void **state)
 		      "[gyro]\npresent = off\naddress = 0x03\nwho_am_i = 0xFF\n"
 		      "odr_error_ppm = -99999\nbias = 1 2 3\nwhite_noise = 0.5\n"
 		      "temperature_c = -128\nreset_time_ms = 10000\nreset_write_acked = true\n"
+		      "self_test_scale = 10\n"
 		      "bias_instability = 1 2 3\nflicker_band_s = 0.5 5\nrate_random_walk = 0.25\n"
 		      "rate_ramp = -1 0 1\nbias_tempco = 0.125\ntemperature_ramp_c_per_hour = -1000\n"
 		      "temperature_sine = 100 60\nvibration = 1 2 3 100000\n"
@@ -90,6 +91,7 @@ static void test_every_key_lands_in_its_member(void **state)
 	assert_true(g->temperature_c == -128);
 	assert_true(g->reset_time_ms == 10000);
 	assert_true(g->reset_write_acked);
+	assert_true(g->self_test_scale == 10);
 	assert_true(g->sig.bias_instability[2] == 3);
 	assert_true(g->sig.flicker_band_s[0] == 0.5 && g->sig.flicker_band_s[1] == 5);
 	assert_true(g->sig.rate_random_walk[1] == 0.25);
@@ -108,6 +110,7 @@ static void test_every_key_lands_in_its_member(void **state)
 	assert_int_equal(s.accel.who_am_i, 0x1A);
 	assert_true(s.accel.gravity[0] == 0 && s.accel.gravity[2] == -1);
 	assert_true(s.accel.white_noise[1] == 99e-6);
+	assert_true(s.accel.self_test_scale == 1);
 
 	assert_string_equal(s.gpio.chip_name, "gc1");
 	assert_string_equal(s.gpio.chip_path, "/dev/gc1");
@@ -145,6 +148,8 @@ static void test_range_ends(void **state)
 			    "2: odr_error_ppm: odr_error_ppm must be within +-100000");
 	assert_string_equal(problem("[fault]\ntype = nack\nrate = 0\n"),
 			    "3: rate: rate must be a probability in (0, 1]");
+	assert_string_equal(problem("[accel]\nself_test_scale = 10.5\n"),
+			    "2: self_test_scale: self_test_scale must be within 0..10");
 	assert_string_equal(problem("[gyro]\ntemperature_c = 127.5\n"),
 			    "2: temperature_c: temperature_c must be within -128..127");
 	/* integers: below the minimum, above the maximum, not a number */
