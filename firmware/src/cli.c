@@ -28,7 +28,7 @@ enum opt_id {
 	OPT_ACCEL_RANGE, OPT_ACCEL_INT, OPT_ACCEL_ENABLED, OPT_SENSORS, OPT_MODE, OPT_RATE,
 	OPT_WATERMARK, OPT_INT_ACTIVE, OPT_DURATION, OPT_STATUS_INTERVAL, OPT_OUT,
 	OPT_FSYNC_INTERVAL, OPT_ROTATE_SIZE, OPT_ROTATE_TIME, OPT_RT_PRIORITY, OPT_CPU, OPT_MLOCK,
-	OPT_USER, OPT_CONFIG, OPT_CHECK_CONFIG, OPT_SELF_TEST,
+	OPT_USER, OPT_CONFIG, OPT_CHECK_CONFIG, OPT_SELF_TEST, OPT_JSON,
 };
 
 /* A setter validates value and stores it; on a bad value it returns -EINVAL with the reason in
@@ -561,6 +561,7 @@ void cli_print_help(FILE *f)
 		"  --check-config       check the file and options (also that --user and the --out\n"
 		"                       directory exist), print the effective configuration, exit\n"
 		"  --self-test          run both chips' self-test and report the deflections, exit\n"
+		"  --json               with --self-test: the report as one JSON document on stdout\n"
 		"  -h, --help           show this help and exit\n"
 		"  -V, --version        show the version and exit\n"
 		"\n"
@@ -650,7 +651,8 @@ static void print_value(FILE *f, const struct cli_config *c, enum opt_id id)
 	case OPT_CPU: fprintf(f, "%d", c->cpu); break;
 	case OPT_MLOCK: fputs(c->mlock ? "yes" : "no", f); break;
 	case OPT_USER: fputs(c->user, f); break;
-	case OPT_SENSORS: case OPT_CONFIG: case OPT_CHECK_CONFIG: case OPT_SELF_TEST: break;
+	case OPT_SENSORS: case OPT_CONFIG: case OPT_CHECK_CONFIG: case OPT_SELF_TEST:
+	case OPT_JSON: break;
 	}
 }
 
@@ -782,6 +784,7 @@ static void build_longopts(struct option *lo)
 						   (int)cli_opts[i].id };
 	lo[k++] = (struct option){ "check-config", no_argument, NULL, OPT_CHECK_CONFIG };
 	lo[k++] = (struct option){ "self-test", no_argument, NULL, OPT_SELF_TEST };
+	lo[k++] = (struct option){ "json", no_argument, NULL, OPT_JSON };
 	lo[k++] = (struct option){ "quiet", no_argument, NULL, 'q' };
 	lo[k++] = (struct option){ "help", no_argument, NULL, 'h' };
 	lo[k++] = (struct option){ "version", no_argument, NULL, 'V' };
@@ -801,7 +804,7 @@ static const struct cli_opt *find_opt(int id)
 static int cli_pass(int argc, char **argv, struct cli_config *cfg, int pass, char *err,
 		    size_t errlen)
 {
-	struct option lo[CLI_N_OPTS + 6];
+	struct option lo[CLI_N_OPTS + 7];
 	char why[256];
 	int c, r;
 
@@ -833,6 +836,9 @@ static int cli_pass(int argc, char **argv, struct cli_config *cfg, int pass, cha
 		case OPT_SELF_TEST:
 			cfg->action = CLI_SELF_TEST;
 			continue;
+		case OPT_JSON:
+			cfg->json = true;
+			continue;
 		default:
 			break;
 		}
@@ -859,6 +865,8 @@ static int cli_validate(const struct cli_config *cfg, char *err, size_t n)
 
 	if (!cfg->use_gyro && !cfg->use_accel)
 		return fail(err, n, "no sensor selected ([gyro] and [accel] enabled = no)");
+	if (cfg->json && cfg->action != CLI_SELF_TEST)
+		return fail(err, n, "--json is only for --self-test");
 	if (cfg->gyro_int.wired && cfg->accel_int.wired &&
 	    !strcmp(cfg->gyro_int.chip, cfg->accel_int.chip) &&
 	    cfg->gyro_int.line == cfg->accel_int.line)

@@ -83,6 +83,7 @@ struct cli_config {
 	int cpu;                         /* --cpu N, pin to CPU N; -1 = off */
 	bool mlock;                      /* --mlock: mlockall(MCL_CURRENT|MCL_FUTURE) */
 	char user[64];                   /* --user NAME: drop to it after opening devices; "" = none */
+	bool json;                       /* --json: --self-test's report as JSON (selftest_json.h) */
 };
 
 /* Defaults, then the file named by --config (if any), then the command line; then the cross-field

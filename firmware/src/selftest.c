@@ -11,6 +11,7 @@
 #include "log.h"
 #include "mma8451q.h"
 #include "mma8451q_regs.h"
+#include "selftest_json.h"
 
 #define SELFTEST_GYRO_RANGE_DPS 250
 #define SELFTEST_ACCEL_RANGE_G 4
@@ -34,7 +35,9 @@ static const double mma_st_typ_lsb[3] = { 181.0, 255.0, 2031.0 };
 void selftest_fxas_spec(uint8_t addr, double odr_hz, struct selftest_spec *s)
 {
 	*s = (struct selftest_spec){
-		.chip = "FXAS21002C", .unit = "dps", .decimals = 1, .addr = addr,
+		.chip = "FXAS21002C", .unit = "dps", .range = SELFTEST_GYRO_RANGE_DPS,
+		.decimals = 1, .addr = addr,
+		.id_reg = FXAS_REG_WHO_AM_I, .id_expected = FXAS_WHO_AM_I_PROD,
 		.active_reg = FXAS_REG_CTRL_REG1,
 		.standby_clear = FXAS_CTRL_REG1_ACTIVE_MASK | FXAS_CTRL_REG1_READY_MASK,
 		.active_set = FXAS_CTRL_REG1_ACTIVE_MASK,
@@ -52,7 +55,8 @@ void selftest_fxas_spec(uint8_t addr, double odr_hz, struct selftest_spec *s)
 void selftest_mma_spec(uint8_t addr, double odr_hz, struct selftest_spec *s)
 {
 	*s = (struct selftest_spec){
-		.chip = "MMA8451Q", .unit = "g", .decimals = 3, .addr = addr,
+		.chip = "MMA8451Q", .unit = "g", .range = SELFTEST_ACCEL_RANGE_G, .decimals = 3,
+		.addr = addr, .id_reg = MMA_REG_WHO_AM_I, .id_expected = MMA_WHO_AM_I_VALUE,
 		.active_reg = MMA_REG_CTRL_REG1, .standby_clear = MMA_CTRL_REG1_ACTIVE_MASK,
 		.active_set = MMA_CTRL_REG1_ACTIVE_MASK,
 		.st_reg = MMA_REG_CTRL_REG2, .st_mask = MMA_CTRL_REG2_ST_MASK,
@@ -166,87 +170,136 @@ unsigned int selftest_print(FILE *f, const struct selftest_spec *s,
 	return failed;
 }
 
-/* A failed bring-up or self-test step as one line on stderr; returns EXIT_SETUP. */
-static int chip_error(const char *chip, uint8_t addr, const char *bus, const char *step, int err,
-		      const struct chip_fault *fault)
+const char *selftest_status_name(enum selftest_status st)
 {
-	if (err == -ENXIO || err == -EREMOTEIO)
-		log_msg("no %s at 0x%02X on %s: %s", chip, addr, bus, strerror(-err));
-	else if (err == -ENODEV && fault && fault->valid)
-		log_msg("%s at 0x%02X on %s: WHO_AM_I (reg 0x%02X) reads 0x%02X, expected 0x%02X",
-			chip, addr, bus, fault->reg, fault->actual, fault->expected);
-	else if (err == -EIO && !fault)
-		log_msg("%s at 0x%02X on %s: %s: the self-test bit did not take", chip, addr, bus,
-			step);
-	else if (err == -ETIMEDOUT && !fault)
-		log_msg("%s at 0x%02X on %s: %s: no new data (ZYXDR never set)", chip, addr, bus, step);
-	else
-		log_msg("%s at 0x%02X on %s: %s failed: %s", chip, addr, bus, step, strerror(-err));
-	return EXIT_SETUP;
+	static const char *const names[] = { "passed", "failed", "absent", "wrong_who_am_i",
+					     "error" };
+
+	return (unsigned int)st < sizeof(names) / sizeof(names[0]) ? names[st] : "?";
 }
 
-/* The measurement and its report for a chip that is up; EXIT_OK or EXIT_SETUP. */
-static int measure(const struct cli_config *c, const struct xport *xp,
-		   const struct selftest_spec *spec, unsigned int *failed)
+void selftest_chip_error(struct selftest_chip *ch, const char *bus, const char *step, int err,
+			 const struct chip_fault *fault)
 {
-	struct selftest_result res;
-	int err = selftest_run(xp, spec, SELFTEST_SAMPLES, &res);
+	const char *chip = ch->spec.chip;
+	unsigned int addr = ch->spec.addr;
+	char *m = ch->error;
+	size_t n = sizeof(ch->error);
 
-	if (err < 0)
-		return chip_error(spec->chip, spec->addr, c->bus_path, "self-test", err, NULL);
-	*failed += selftest_print(stdout, spec, &res);
-	return EXIT_OK;
+	ch->status = SELFTEST_ERROR;
+	if (err == -ENXIO || err == -EREMOTEIO) {
+		ch->status = SELFTEST_ABSENT;
+		snprintf(m, n, "no %s at 0x%02X on %s: %s", chip, addr, bus, strerror(-err));
+	} else if (err == -ENODEV && fault && fault->valid) {
+		ch->status = SELFTEST_WRONG_ID;
+		ch->id_read = true;
+		ch->id = fault->actual;
+		snprintf(m, n, "%s at 0x%02X on %s: WHO_AM_I (reg 0x%02X) reads 0x%02X, expected "
+			 "0x%02X", chip, addr, bus, fault->reg, fault->actual, fault->expected);
+	} else if (err == -EIO && !fault) {
+		snprintf(m, n, "%s at 0x%02X on %s: %s: the self-test bit did not take", chip, addr,
+			 bus, step);
+	} else if (err == -ETIMEDOUT && !fault) {
+		snprintf(m, n, "%s at 0x%02X on %s: %s: no new data (ZYXDR never set)", chip, addr,
+			 bus, step);
+	} else {
+		snprintf(m, n, "%s at 0x%02X on %s: %s failed: %s", chip, addr, bus, step,
+			 strerror(-err));
+	}
 }
 
 /* One chip: brought up as for a recording (chips.h), at the range its pass band is quoted at,
- * measured, left in Standby. */
-static int test_chip(const struct cli_config *c, const struct xport *xp,
-		     const struct chip_driver *drv, uint8_t addr, unsigned int range,
-		     void (*spec_of)(uint8_t addr, double odr_hz, struct selftest_spec *s),
-		     unsigned int *failed)
+ * WHO_AM_I read for the report, measured, left in Standby. */
+static void test_chip(const struct cli_config *c, const struct xport *xp,
+		      const struct chip_driver *drv, const char *sensor, uint8_t addr,
+		      void (*spec_of)(uint8_t addr, double odr_hz, struct selftest_spec *s),
+		      struct selftest_chip *ch)
 {
-	struct chip chip = { .drv = drv, .cfg = { .addr = addr, .range = range,
-						  .odr_hz = c->rate_hz } };
-	struct selftest_spec spec;
+	struct chip chip = { .drv = drv, .cfg = { .addr = addr, .odr_hz = c->rate_hz } };
+	unsigned int failed = 0;
 	const char *step;
-	int err, code;
+	int err;
 
+	memset(ch, 0, sizeof(*ch));
+	ch->sensor = sensor;
+	spec_of(addr, c->rate_hz, &ch->spec);
+	chip.cfg.range = ch->spec.range;
 	err = chip_bring_up(&chip, xp, &step);
-	if (err < 0)
-		return chip_error(drv->name, addr, c->bus_path, step, err, chip_fault(&chip));
-	spec_of(addr, c->rate_hz, &spec);
-	code = measure(c, xp, &spec, failed);
+	if (err < 0) {
+		selftest_chip_error(ch, c->bus_path, step, err, chip_fault(&chip));
+		log_msg("%s", ch->error);
+		return;
+	}
+	err = xport_read_reg(xp, addr, ch->spec.id_reg, &ch->id);
+	ch->id_read = err == 0;
+	if (!err)
+		err = selftest_run(xp, &ch->spec, SELFTEST_SAMPLES, &ch->res);
+	if (err < 0) {
+		selftest_chip_error(ch, c->bus_path, ch->id_read ? "self-test" : "WHO_AM_I read",
+				    err, NULL);
+		log_msg("%s", ch->error);
+	} else {
+		for (int a = 0; a < 3; a++)
+			failed += !ch->res.pass[a];
+		ch->status = failed ? SELFTEST_FAILED : SELFTEST_PASSED;
+	}
 	(void)chip_standby(&chip);
-	return code;
+}
+
+/* The text report: each measured chip's axes, then the verdict unless a chip could not be
+ * measured (its reason is already on stderr). */
+static void print_text(const struct selftest_chip *chips, size_t n, bool all_measured)
+{
+	unsigned int failed = 0;
+
+	for (size_t i = 0; i < n; i++)
+		if (chips[i].status == SELFTEST_PASSED || chips[i].status == SELFTEST_FAILED)
+			failed += selftest_print(stdout, &chips[i].spec, &chips[i].res);
+	if (!all_measured)
+		return;
+	if (failed)
+		printf("self-test FAILED: %u %s outside the pass band\n", failed,
+		       failed == 1 ? "axis" : "axes");
+	else
+		printf("self-test passed\n");
 }
 
 int selftest_main(const struct cli_config *c)
 {
+	struct selftest_chip chips[2];
 	struct i2c_dev bus;
-	unsigned int failed = 0;
+	bool all_measured = true, any_failed = false;
+	size_t n = 0;
 	char msg[512];
-	int err, code = EXIT_OK;
+	int err;
 
 	err = i2c_dev_open(&bus, c->bus_path);
 	if (err < 0) {
 		i2c_dev_describe_open_error(err, c->bus_path, msg, sizeof(msg));
 		log_msg("%s", msg);
+		if (c->json)
+			(void)selftest_json_print(stdout, c->bus_path, msg, NULL, 0);
 		return EXIT_SETUP;
 	}
 	if (c->use_gyro)
-		code = test_chip(c, i2c_dev_xport(&bus), &chip_driver_fxas21002c, c->gyro_addr,
-				 SELFTEST_GYRO_RANGE_DPS, selftest_fxas_spec, &failed);
-	if (code == EXIT_OK && c->use_accel)
-		code = test_chip(c, i2c_dev_xport(&bus), &chip_driver_mma8451q, c->accel_addr,
-				 SELFTEST_ACCEL_RANGE_G, selftest_mma_spec, &failed);
+		test_chip(c, i2c_dev_xport(&bus), &chip_driver_fxas21002c, "gyro", c->gyro_addr,
+			  selftest_fxas_spec, &chips[n++]);
+	if (c->use_accel)
+		test_chip(c, i2c_dev_xport(&bus), &chip_driver_mma8451q, "accel", c->accel_addr,
+			  selftest_mma_spec, &chips[n++]);
 	i2c_dev_close(&bus);
-	if (code != EXIT_OK)
-		return code;
-	if (failed) {
-		printf("self-test FAILED: %u %s outside the pass band\n", failed,
-		       failed == 1 ? "axis" : "axes");
-		return EXIT_SELFTEST_FAILED;
+	for (size_t i = 0; i < n; i++) {
+		all_measured &= chips[i].status == SELFTEST_PASSED ||
+				chips[i].status == SELFTEST_FAILED;
+		any_failed |= chips[i].status == SELFTEST_FAILED;
 	}
-	printf("self-test passed\n");
-	return EXIT_OK;
+	if (!c->json)
+		print_text(chips, n, all_measured);
+	else if (selftest_json_print(stdout, c->bus_path, NULL, chips, n) < 0) {
+		log_msg("cannot write the self-test report to stdout");
+		return EXIT_INTERNAL;
+	}
+	if (!all_measured)
+		return EXIT_SETUP;
+	return any_failed ? EXIT_SELFTEST_FAILED : EXIT_OK;
 }

@@ -8,6 +8,9 @@
  * FXAS21002C: CTRL_REG1.ST, at +-250 dps. MMA8451Q: CTRL_REG2.ST, at +-4 g (the range the NXP
  * figures are quoted at).
  *
+ * Every selected chip is tried, also after another failed; the report (text, or JSON with --json:
+ * selftest_json.h) covers each: measured, absent, wrong WHO_AM_I, or the step that failed.
+ *
  * Error rule: int calls return 0 or a negative errno from the transport, unchanged; -EIO if the
  * self-test bit did not take (read back), -ETIMEDOUT if the chip produced no new data (ZYXDR).
  */
@@ -29,8 +32,10 @@
 struct selftest_spec {
 	const char *chip;             /* "FXAS21002C" */
 	const char *unit;             /* unit of the deflection and bands: "dps", "g" */
+	unsigned int range;           /* full scale the test runs at, in unit: 250 (dps), 4 (g) */
 	int decimals;                 /* digits after the point when printing a value in unit */
 	uint8_t addr;
+	uint8_t id_reg, id_expected;  /* WHO_AM_I register and the part's value */
 	uint8_t active_reg;           /* Standby <-> Active: */
 	uint8_t standby_clear;        /*   bits cleared for Standby */
 	uint8_t active_set;           /*   bits set for Active */
@@ -48,6 +53,34 @@ struct selftest_result {
 	bool pass[3];
 };
 
+/* What became of one chip in a --self-test run. */
+enum selftest_status {
+	SELFTEST_PASSED,      /* measured, every axis inside its band */
+	SELFTEST_FAILED,      /* measured, an axis outside its band */
+	SELFTEST_ABSENT,      /* the address is not ACKed (ENXIO, EREMOTEIO) */
+	SELFTEST_WRONG_ID,    /* WHO_AM_I is not the part's */
+	SELFTEST_ERROR,       /* another bring-up or measurement failure */
+};
+
+struct selftest_chip {
+	const char *sensor;           /* "gyro", "accel" */
+	struct selftest_spec spec;
+	enum selftest_status status;
+	bool id_read;                 /* WHO_AM_I was read: id holds the value */
+	uint8_t id;
+	char error[256];              /* why it was not measured (one line); "" when measured */
+	struct selftest_result res;   /* valid for SELFTEST_PASSED and SELFTEST_FAILED */
+};
+
+/* "passed", "failed", "absent", "wrong_who_am_i", "error". */
+const char *selftest_status_name(enum selftest_status s);
+
+/* A failed bring-up step (step: "probe", "soft reset", ...; fault: the driver's, or NULL) or
+ * measurement into ch: its status, error ("no FXAS21002C at 0x21 on /dev/i2c-1: ...", "...
+ * WHO_AM_I (reg 0x0C) reads 0x2A, expected 0xD7") and, for a wrong WHO_AM_I, the value read. */
+void selftest_chip_error(struct selftest_chip *ch, const char *bus, const char *step, int err,
+			 const struct chip_fault *fault);
+
 /* The specs (bands, registers, timing) for an FXAS21002C at +-250 dps / an MMA8451Q at +-4 g,
  * running at odr_hz. */
 void selftest_fxas_spec(uint8_t addr, double odr_hz, struct selftest_spec *s);
@@ -63,8 +96,10 @@ int selftest_run(const struct xport *xp, const struct selftest_spec *s, unsigned
 unsigned int selftest_print(FILE *f, const struct selftest_spec *s,
 			    const struct selftest_result *r);
 
-/* --self-test: open the bus, probe/reset/configure the selected chips and test each. Returns the
- * exit code: EXIT_OK (every axis passed), EXIT_SELFTEST_FAILED, EXIT_SETUP (bus or chip error). */
+/* --self-test: open the bus, probe/reset/configure the selected chips and test each; the report
+ * as text or (c->json) JSON on stdout, each failure also as a line on stderr. Returns the exit
+ * code: EXIT_SETUP if the bus or any chip failed before its verdict, else EXIT_SELFTEST_FAILED if
+ * an axis is outside its band, else EXIT_OK. */
 int selftest_main(const struct cli_config *c);
 
 #endif

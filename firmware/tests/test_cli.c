@@ -183,6 +183,13 @@ static void test_new_options(void **state)
 	assert_int_equal(c.action, CLI_CHECK_CONFIG);
 	assert_int_equal(parse(&c, err, "--self-test", NULL), 0);
 	assert_int_equal(c.action, CLI_SELF_TEST);
+	assert_false(c.json);
+	assert_int_equal(parse(&c, err, "--json", "--self-test", NULL), 0);
+	assert_int_equal(c.action, CLI_SELF_TEST);
+	assert_true(c.json);
+	assert_int_equal(parse(&c, err, "--json", NULL), -EINVAL);
+	assert_string_equal(err, "--json is only for --self-test");
+	assert_int_equal(parse(&c, err, "--json", "--check-config", NULL), -EINVAL);
 }
 
 static void test_every_flag(void **state)
@@ -410,6 +417,7 @@ static void test_help_lists_defaults_and_exit_codes(void **state)
 	assert_non_null(strstr(buf, "(default: -1)"));
 	assert_non_null(strstr(buf, "(default: low)"));
 	static const char *const opts[] = { "--config FILE", "--check-config", "--self-test",
+		"--json",
 		"--gyro-int", "--accel-int", "--int-active", "--watermark", "--fsync-interval",
 		"--rotate-size", "--rotate-time", "--status-interval", "--rt-priority", "--cpu",
 		"--mlock", "--user" };
