@@ -1,11 +1,12 @@
-"""Command-line interface: ``imulog info|jitter|allan|analyze|export``.
+"""Command-line interface: ``imulog info|jitter|allan|analyze|export|report|accept``.
 
 Each subcommand is a thin wrapper around an importable function returning a JSON-ready dict
 (:func:`info_report`, :func:`jitter_report`, :func:`imulog.cmd_allan.allan_report`,
 :func:`imulog.cmd_analyze.analyze_report`); the analysis itself lives in the library modules
 (:mod:`imulog.series`, :mod:`imulog.analysis`, :mod:`imulog.noise`, :mod:`imulog.ci`). Errors are
 one line on stderr, ``imulog: <message>``; exit status 0 success, 1 bad input file (or data unfit
-for the request), 2 usage error, 4 ``analyze --strict`` and a validity check warned.
+for the request), 2 usage error, 4 ``analyze --strict`` and a validity check warned;
+``accept`` has its own: 0 pass, 1 fail, 2 could not test (:mod:`imulog.cmd_accept`).
 """
 
 from __future__ import annotations
@@ -122,6 +123,9 @@ def build_parser() -> argparse.ArgumentParser:
     from . import cmd_report  # the report command keeps its options with it
 
     cmd_report.add_parser(sub)
+    from . import cmd_accept
+
+    cmd_accept.add_parser(sub)
     for name, sp in sub.choices.items():
         if name in _EXAMPLES and not sp.epilog:
             sp.epilog = _EXAMPLES[name]
@@ -145,6 +149,11 @@ _TOP_EXAMPLE = ("typical use:\n  imulog info run.imlog && imulog jitter run.imlo
 
 
 def _run(args: argparse.Namespace) -> None:
+    if args.command == "accept":  # its exit status is the verdict
+        from .cmd_accept import run as run_accept
+
+        args.exit_status = run_accept(args)
+        return
     if args.command == "report":  # checks its --out folder and matplotlib before any work
         from .cmd_report import run as run_report
 
@@ -205,6 +214,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             args = parser.parse_args(argv)
         except SystemExit as e:  # --help / --version
             return int(e.code or 0)
+        args.exit_status = 0
         with np.errstate(all="ignore"):  # results are checked; no numpy warning reaches a user
             _run(args)
         sys.stdout.flush()
@@ -212,7 +222,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         # The reader of our output went away (e.g. `| head`): that is its choice, not an error.
         devnull = os.open(os.devnull, os.O_WRONLY)
         os.dup2(devnull, sys.stdout.fileno())
-        return STRICT_EXIT if getattr(args, "strict_failed", False) else 0
+        return STRICT_EXIT if getattr(args, "strict_failed", False) else args.exit_status
     except UsageError as e:
         print(f"imulog: {e}", file=sys.stderr)
         return 2
@@ -234,7 +244,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     except ValueError as e:
         print(f"imulog: {args.file}: {e}", file=sys.stderr)
         return 1
-    return 0
+    return args.exit_status
 
 
 if __name__ == "__main__":
