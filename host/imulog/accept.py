@@ -107,7 +107,8 @@ CheckFn = Callable[[SensorSpec, Evidence], list[CheckResult]]
 
 
 def _num(v: float, digits: int = 4) -> str:
-    return f"{v:.{digits}g}"
+    """``digits`` significant digits; whole numbers from 1000 up without an exponent."""
+    return f"{v:.0f}" if 1e3 <= abs(v) < 1e9 else f"{v:.{digits}g}"
 
 
 def _hex(v: int | None) -> str:

@@ -46,6 +46,8 @@ def add_parser(sub: Any) -> None:
     p.add_argument("--bus", metavar="N|PATH", help="I2C bus (default: imulogd's, 1)")
     p.add_argument("--serial-number", metavar="SN",
                    help="the board's serial: names the reports (default: the UTC time)")
+    p.add_argument("-q", "--quiet", action="store_true", default=argparse.SUPPRESS,
+                   help="no step lines on stderr (the check lines and verdict still print)")
     p.add_argument("--imulogd", metavar="PATH",
                    help="the imulogd to run (default: the repository build, else PATH)")
 
