@@ -139,8 +139,7 @@ def _one_of(choices: tuple[Any, ...], show: Callable[[Any], str] = str) -> Conve
 
     def conv(v: Any) -> Any:
         if isinstance(v, bool) or v not in choices or type(v) is not type(choices[0]):
-            got = show(v) if type(v) is type(choices[0]) and not isinstance(v, bool) \
-                else _show(v)
+            got = show(v) if isinstance(v, int) and not isinstance(v, bool) else _show(v)
             raise _Bad(f"{got} is not one of {shown}")
         return v
 
@@ -247,7 +246,8 @@ SECTIONS: tuple[str, ...] = tuple(dict.fromkeys(f.section for f in FIELDS))
 class KeyLines:
     """Line numbers (1-based) of the table headers and keys of a TOML text, by dotted name.
 
-    Handles ``[table]`` headers, ``key = value`` and dotted or quoted keys on one line. Keys of
+    Handles ``[table]`` headers, ``key = value`` and dotted or quoted keys on one line (a
+    dotted key also gives the line of each of its prefixes, the tables it makes). Keys of
     inline tables and lines inside multi-line strings are not seen (then no line is given).
     """
 
@@ -263,8 +263,10 @@ class KeyLines:
                 table = self._dotted(m.group(1))
                 self.lines.setdefault(table, no)
             elif m := self._KEY.match(line):
-                key = self._dotted(m.group(1))
-                self.lines.setdefault(f"{table}.{key}" if table else key, no)
+                parts = self._dotted(m.group(1)).split(".")
+                for k in range(1, len(parts) + 1):  # a.b.c = 1 also defines a and a.b here
+                    key = ".".join(parts[:k])
+                    self.lines.setdefault(f"{table}.{key}" if table else key, no)
 
     @staticmethod
     def _dotted(raw: str) -> str:
