@@ -36,7 +36,7 @@ from .safe import json_safe
 
 __all__ = ["CHECKS", "EXIT_COULD_NOT_TEST", "EXIT_FAIL", "EXIT_PASS", "AcceptRun", "CheckResult",
            "CouldNotTest", "Evidence", "check_all", "find_imulogd", "junit_xml", "report_doc",
-           "reserve_stem", "run_accept"]
+           "reserve_stem", "run_accept", "serial_or_time"]
 
 EXIT_PASS, EXIT_FAIL, EXIT_COULD_NOT_TEST = 0, 1, 2
 REPORT_FORMAT = "imulog-accept"
@@ -135,9 +135,8 @@ def _in_range(name: str, value: float, lo: float, hi: float, unit: str, message:
                        "in" if ok else "outside", f"{_num(lo)}..{_num(hi)}", unit, message)
 
 
-def _renamed(r: CheckResult, name: str, unit: str = "") -> CheckResult:
-    return CheckResult(name, r.status, r.value, r.text, r.op, r.limit, unit or r.unit,
-                       r.message)
+def _renamed(r: CheckResult, name: str) -> CheckResult:
+    return CheckResult(name, r.status, r.value, r.text, r.op, r.limit, r.unit, r.message)
 
 
 def check_who_am_i(s: SensorSpec, ev: Evidence) -> list[CheckResult]:

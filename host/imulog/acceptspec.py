@@ -14,7 +14,7 @@ import math
 import re
 import tomllib
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Any
 
 __all__ = ["FIELDS", "PARTS", "RATES_HZ", "AxisRange", "CaptureSpec", "KeyLines", "Part",
@@ -97,7 +97,6 @@ class Spec:
     board: str | None
     capture: CaptureSpec
     sensors: tuple[SensorSpec, ...]
-    lines: dict[str, int] = field(default_factory=dict)  #: dotted key -> line in the file
 
 
 class _Bad(ValueError):
@@ -365,7 +364,7 @@ def parse_spec(text: str, path: str = "<spec>") -> Spec:
                           mode=cap.get("mode"), lost_samples_max=cap.get("lost_samples_max", 0),
                           validity=cap.get("validity", "fail"))
     return Spec(path=path, board=values.get("board", {}).get("board"), capture=capture,
-                sensors=sensors, lines=dict(where.lines))
+                sensors=sensors)
 
 
 def _sensor(name: str, p: Part, v: dict[str, Any]) -> SensorSpec:
