@@ -86,6 +86,7 @@ struct cli_config {
 	char serial_path[256];           /* --serial TTY: stream the recording there; "" = none */
 	unsigned int baud;               /* --baud B: a standard rate (default 921600) */
 	bool serial_only;                /* --serial-only: the stream instead of a file */
+	bool json;                       /* --json: --self-test's report as JSON (selftest_json.h) */
 };
 
 /* Defaults, then the file named by --config (if any), then the command line; then the cross-field

@@ -1,4 +1,4 @@
-"""Command-line interface: ``imulog info|jitter|allan|analyze|export|report|probe``.
+"""Command-line interface: ``imulog info|jitter|allan|analyze|export|report|probe|capture|accept``.
 
 Each subcommand is a thin wrapper around an importable function returning a JSON-ready dict
 (:func:`info_report`, :func:`jitter_report`, :func:`imulog.cmd_allan.allan_report`,
@@ -6,9 +6,9 @@ Each subcommand is a thin wrapper around an importable function returning a JSON
 (:mod:`imulog.series`, :mod:`imulog.analysis`, :mod:`imulog.noise`, :mod:`imulog.ci`). Errors are
 one line on stderr, ``imulog: <message>``; exit status 0 success, 1 bad input file (or data unfit
 for the request), 2 usage error, 4 ``analyze --strict`` and a validity check warned; ``probe``
-has its own (:mod:`imulog.cmd_probe`: 0 pass, 1 a chip failed, 2 could not test), and so has
+has its own (:mod:`imulog.cmd_probe`: 0 pass, 1 a chip failed, 2 could not test), so has
 ``capture`` (:mod:`imulog.cmd_capture`, the serial stream of ``imulogd --serial``; 3: the link
-went away).
+went away), and ``accept`` (:mod:`imulog.cmd_accept`: 0 pass, 1 fail, 2 could not test).
 """
 
 from __future__ import annotations
@@ -130,6 +130,9 @@ def build_parser() -> argparse.ArgumentParser:
     from . import cmd_probe  # the bench probe (smbus2) keeps its options with it
 
     cmd_probe.add_parser(sub)
+    from . import cmd_accept
+
+    cmd_accept.add_parser(sub)
     for name, sp in sub.choices.items():
         if name in _EXAMPLES and not sp.epilog:
             sp.epilog = _EXAMPLES[name]
@@ -157,6 +160,11 @@ def _run(args: argparse.Namespace) -> None:
         from .cmd_probe import run as run_probe
 
         args.status = run_probe(args)
+        return
+    if args.command == "accept":  # its exit status is the verdict
+        from .cmd_accept import run as run_accept
+
+        args.status = run_accept(args)
         return
     if args.command == "report":  # checks its --out folder and matplotlib before any work
         from .cmd_report import run as run_report
@@ -221,6 +229,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             args = parser.parse_args(argv)
         except SystemExit as e:  # --help / --version
             return int(e.code or 0)
+        args.status = 0
         with np.errstate(all="ignore"):  # results are checked; no numpy warning reaches a user
             _run(args)
         sys.stdout.flush()
@@ -228,8 +237,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         # The reader of our output went away (e.g. `| head`): that is its choice, not an error.
         devnull = os.open(os.devnull, os.O_WRONLY)
         os.dup2(devnull, sys.stdout.fileno())
-        return STRICT_EXIT if getattr(args, "strict_failed", False) else getattr(
-            args, "status", 0)
+        return STRICT_EXIT if getattr(args, "strict_failed", False) else args.status
     except UsageError as e:
         print(f"imulog: {e}", file=sys.stderr)
         return 2
@@ -251,7 +259,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     except ValueError as e:
         print(f"imulog: {args.file}: {e}", file=sys.stderr)
         return 1
-    return int(getattr(args, "status", 0))
+    return int(args.status)
 
 
 if __name__ == "__main__":
