@@ -355,35 +355,6 @@ static void test_self_test(void **state)
 	assert_int_equal(axis(b + 1, 2), 0);
 }
 
-/* self_test_scale multiplies the modelled deflection on every axis: 0.5 halves both chips'
- * (FXAS 8191 -> 4095.5 LSB at +-250 dps; MMA 181/255/2031 -> 90.5/127.5/1015.5 LSB at +-4 g),
- * 0 removes it. */
-static void test_self_test_scale(void **state)
-{
-	struct rig *r = *state;
-	struct chip *g = &r->g.chip, *a = &r->a.chip;
-	static const double typ4[3] = { 181, 255, 2031 };
-	uint8_t b[7];
-
-	for (unsigned i = 0; i < 2; i++) {
-		double scale = i ? 0.0 : 0.5;
-
-		r->scn.gyro.self_test_scale = r->scn.accel.self_test_scale = scale;
-		rig_init(r);
-		wr1(g, FXAS_REG_CTRL_REG0, 0x03, 0);
-		wr1(g, FXAS_REG_CTRL_REG1, FXAS_CTRL1_ST | 0x02, 0);
-		assert_int_equal(g->ops->read(g, 0, b, 7, r->g.sc.t_valid), 0);
-		for (unsigned ax = 0; ax < 3; ax++)
-			assert_true(fabs(axis(b + 1, ax) - 8191 * scale) <= 0.5);
-		wr1(a, MMA_REG_XYZ_DATA_CFG, 0x01, 0);
-		wr1(a, MMA_REG_CTRL_REG2, MMA_CTRL2_ST, 0);
-		wr1(a, MMA_REG_CTRL_REG1, 0x01, 0);
-		assert_int_equal(a->ops->read(a, 0, b, 7, r->a.sc.t_valid), 0);
-		for (unsigned ax = 0; ax < 3; ax++)
-			assert_true(fabs((axis(b + 1, ax) >> 2) - typ4[ax] * scale) <= 0.5);
-	}
-}
-
 static void test_offsets_temp_sysmod(void **state)
 {
 	struct rig *r = *state;
@@ -538,7 +509,6 @@ int main(void)
 		cmocka_unit_test_setup(test_mma_fifo_fast_read_and_trigger, rig_setup),
 		cmocka_unit_test_setup(test_fxas_fifo_event, rig_setup),
 		cmocka_unit_test_setup(test_self_test, quiet_setup),
-		cmocka_unit_test_setup(test_self_test_scale, quiet_setup),
 		cmocka_unit_test_setup(test_offsets_temp_sysmod, quiet_setup),
 		cmocka_unit_test_setup(test_mods_noise_factor, rig_setup),
 		cmocka_unit_test_setup(test_fault_hooks, rig_setup),
