@@ -14,6 +14,8 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
+import pytest
+
 ROOT = Path(__file__).resolve().parent.parent
 FW = ROOT / "firmware" / "build"
 IMULOGD = FW / "imulogd"
@@ -51,6 +53,29 @@ def run_signalled(cmd: Sequence[str | os.PathLike[str]], signals: Sequence[tuple
     finally:
         proc.kill()
     return Run(proc.returncode, out, err)
+
+
+def run_to_end(cmd: Sequence[str | os.PathLike[str]], timeout_s: float,
+               what: str) -> subprocess.CompletedProcess:
+    """Run ``cmd`` capturing its output; past ``timeout_s`` of wall time stop it with SIGTERM,
+    which imusim forwards to the daemon (a SIGKILL of imusim would leave the daemon running),
+    and fail the test naming ``what``."""
+    args = [str(c) for c in cmd]
+    with subprocess.Popen(args, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True) as p:
+        try:
+            out, err = p.communicate(timeout=timeout_s)
+        except subprocess.TimeoutExpired:
+            p.terminate()
+            try:
+                out, err = p.communicate(timeout=10)
+            except subprocess.TimeoutExpired:
+                p.kill()
+                out, err = p.communicate()
+            last = err.strip().splitlines()[-3:]
+            pytest.fail(f"{what} not done after {timeout_s:g} s of wall time (blocked, or "
+                        f"looping without letting virtual time pass); last messages: {last}",
+                        pytrace=False)
+    return subprocess.CompletedProcess(args, p.returncode, out, err)
 
 
 def imulog(*args: str | os.PathLike[str]) -> Run:

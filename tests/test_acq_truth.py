@@ -21,13 +21,12 @@ import json
 import os
 import subprocess
 import tempfile
-import time
 from dataclasses import dataclass
 from pathlib import Path
 
 import pytest
 import truthmatch as tm
-from simrun import IMULOGD, IMUSIM
+from simrun import IMULOGD, IMUSIM, run_to_end
 
 GPIO = "[gpio]\nchip_name = gpiochip0\ngyro_int1 = 17\naccel_int1 = 22\n"
 INT_ARGS = ("--gyro-int", "gpiochip0:17", "--accel-int", "gpiochip0:22")
@@ -72,7 +71,7 @@ def refused(mode: str) -> bool:
     return p.returncode == 2 and "not built into this imulogd" in p.stderr
 
 
-# Cases the daemon does not get right yet, by key ("books-MODE-FAULT", "3h-MODE",
+# Cases the daemon does not get right yet, by key ("books-MODE-FAULT", "stalls-MODE-RATE",
 # "transfer-stall-MODE"), each with the reason: strict expected failures, so a case fails the day
 # the daemon gets it right and must then leave this table. Empty: every case holds.
 KNOWN: dict[str, str] = {}
@@ -96,27 +95,6 @@ class Acquired:
     rec: Path
     truth: dict
     match: dict[str, tm.SensorMatch]
-    wall_s: float
-
-
-def _run_to_end(cmd: list[str], timeout_s: float, what: str) -> subprocess.CompletedProcess:
-    """Run ``cmd``; past ``timeout_s`` stop it with SIGTERM, which imusim forwards to the
-    daemon (a SIGKILL of imusim would leave the daemon running), and fail the test."""
-    with subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True) as p:
-        try:
-            out, err = p.communicate(timeout=timeout_s)
-        except subprocess.TimeoutExpired:
-            p.terminate()
-            try:
-                out, err = p.communicate(timeout=10)
-            except subprocess.TimeoutExpired:
-                p.kill()
-                out, err = p.communicate()
-            last = err.strip().splitlines()[-3:]
-            pytest.fail(f"{what} not done after {timeout_s:g} s of wall time (blocked, or "
-                        f"looping without letting virtual time pass); last messages: {last}",
-                        pytrace=False)
-    return subprocess.CompletedProcess(cmd, p.returncode, out, err)
 
 
 def acquire(tmp: Path, m: Mode, rate: int, duration_s: float, faults: str = "",
@@ -129,14 +107,12 @@ def acquire(tmp: Path, m: Mode, rate: int, duration_s: float, faults: str = "",
     cmd = [str(IMUSIM), "--virtual-time", "--scenario", str(scen), "--truth", str(truth), "--",
            str(IMULOGD), "--mode", m.mode, *m.args, "--rate", str(rate), "--duration",
            f"{duration_s:g}", "--quiet", "--out", str(rec)]
-    t = time.perf_counter()
-    proc = _run_to_end(cmd, timeout_s, f"imulogd --mode {m.mode} {' '.join(m.args)}: "
-                       f"{duration_s:g} s of virtual time")
-    wall = time.perf_counter() - t
+    proc = run_to_end(cmd, timeout_s, f"imulogd --mode {m.mode} {' '.join(m.args)}: "
+                      f"{duration_s:g} s of virtual time")
     assert proc.returncode == 0, f"{' '.join(cmd)}: exit {proc.returncode}: {proc.stderr}"
     match = tm.match_recording(rec, truth, bound_ns=m.fallback_bound_ns(rate))
     assert set(match) == {"gyro", "accel"}, match
-    return Acquired(proc, rec, json.loads(truth.read_text()), match, wall)
+    return Acquired(proc, rec, json.loads(truth.read_text()), match)
 
 
 @pytest.mark.parametrize(("m", "rate"), [mode_param(m, r) for m in MODES for r in RATES])
@@ -198,43 +174,6 @@ def test_faults_keep_the_books(firmware: Path, tmp_path: Path, m: Mode, fault: s
         assert s.holes_ok and s.identity_ok, info
         if typ != "slow":  # slow transfers move timestamps by design; elsewhere a shift is a loss
             assert s.mismatched == 0 and s.duplicates == 0, info
-
-
-def _sprinkled_faults(hours: float) -> str:
-    """30 faults spread over the run (the simulator takes at most 32 sections), rotating through
-    the types that leave both chips running: a chip reset or unplug puts a chip in standby, which
-    a daemon without re-initialisation never leaves (tested separately above)."""
-    kinds = [
-        "type = nack\nchip = gyro\nduration = 0.1",
-        "type = stall\nduration = 0.03",
-        "type = nack\nchip = accel\nduration = 2\nrate = 0.05",
-        "type = timeout\nchip = accel\nduration = 0.1\ntimeout_ms = 20",
-        "type = stall\nduration = 0.2",
-        "type = lockup\nduration = 0.5\ntimeout_ms = 100",
-        "type = slow\nchip = gyro\nduration = 1\ndelay_ms = 1",
-        "type = nack\nchip = accel\nduration = 0.05",
-    ]
-    span = hours * 3600.0
-    return "".join(f"[fault]\n{kinds[i % len(kinds)]}\nat = {span * (i + 0.5) / 30:.3f}\n"
-                   for i in range(30))
-
-
-@pytest.mark.parametrize("m", [mode_param(m, known=f"3h-{m.id}") for m in MODES])
-def test_three_hours_at_800_hz_with_faults(firmware: Path, tmp_path: Path, m: Mode) -> None:
-    """3 h at 800 Hz (8.6 M samples per chip) with 30 faults along the way: the books balance
-    over the whole run, and apart from the faults' own samples the timestamps stay in bound.
-
-    Kept in the normal run: measured on the shared 2-CPU machine, fifo 29 s, fifo-int 31 s,
-    timer 36 s and drdy 93 s of wall time (the recording and its match), about 3 of the whole
-    suite's 6 minutes, inside the 30-minute CI budget."""
-    a = acquire(tmp_path, m, 800, 3 * 3600.0, _sprinkled_faults(3.0), timeout_s=600.0)
-    print(f"{m.id}: 3 h at 800 Hz in {a.wall_s:.1f} s wall")
-    assert len(a.truth["faults"]) == 30
-    for s in a.match.values():
-        info = s.describe()
-        assert s.produced > 0.99 * 3 * 3600 * 800, info
-        assert s.seq_identity_diff == 0 and s.holes_ok and s.identity_ok, info
-        assert s.stats.frac_beyond_bound < 1e-3, info
 
 
 def _reads_after(trace: Path, addr: int, t_s: float) -> tuple[float, float]:

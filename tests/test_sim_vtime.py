@@ -1,9 +1,10 @@
 """Virtual time (docs/simulator.md "Virtual time"): the unmodified imulogd under
 ``imusim --virtual-time``.
 
-What is exact in virtual time is asserted exactly: the sample counts follow the chips' own
-clocks, the epoch is fixed, the same seed gives the same bytes, and the measured rate error is the
-scenario's to a fraction of a ppm because there is no scheduling noise.
+What is exact in virtual time is asserted exactly: the epoch is fixed, the same seed gives the same
+bytes, and the measured rate error is the scenario's to a fraction of a ppm because there is no
+scheduling noise. The 3 h 800 Hz run is in the acceptance suite (tests/acceptance, scenarios
+``3h-*``), which accounts for every sample against the truth file.
 """
 
 from __future__ import annotations
@@ -19,14 +20,10 @@ from pathlib import Path
 import pytest
 from simrun import IMULOGD, IMUSIM, imulog_json, run_signalled
 
-DEFAULT_PPM = {"FXAS21002C": 2000.0, "MMA8451Q": -1000.0}
-
 
 def _vrecord(out: Path, *args: str, scenario: Path | None = None, seed: int | None = None,
-             timeout: float = 120.0, truth: Path | None = None) -> subprocess.CompletedProcess:
+             timeout: float = 120.0) -> subprocess.CompletedProcess:
     cmd = [str(IMUSIM), "--virtual-time"]
-    if truth is not None:
-        cmd += ["--truth", str(truth)]
     if scenario is not None:
         cmd += ["--scenario", str(scenario)]
     if seed is not None:
@@ -39,44 +36,6 @@ def _vrecord(out: Path, *args: str, scenario: Path | None = None, seed: int | No
 
 def _by_chip(doc: dict) -> dict:
     return {s["chip"]: s for s in doc["sensors"]}
-
-
-@pytest.mark.usefixtures("firmware")
-def test_three_hours_at_800_hz_in_minutes(tmp_path: Path) -> None:
-    """CI requirement: a 3 h, 800 Hz, two-chip recording finishes within 5 minutes, and every
-    sample the chips produced between the first and the last one recorded is in it (counted in
-    the truth's instants: duration x rate is only close, since the recording starts at the
-    first sample after bring-up and ends with the last drain)."""
-    import numpy as np
-    from imulog.reader import Recording
-
-    out, truth_path = tmp_path / "3h.imlog", tmp_path / "truth.json"
-    t0 = time.monotonic()
-    # --fsync-interval 60: in virtual time a second passes in ~2 ms of real time, so the
-    # default 1 s fsync asks the disk for ~450 fsyncs per real second; on a machine busy with
-    # other I/O the writer thread then falls behind the 16 MiB queue and the daemon counts
-    # WRITER_BACKLOG gaps (correctly: storage did not keep up). This test is about the
-    # accounting of 3 h at 800 Hz, not about the disk.
-    _vrecord(out, "--rate", "800", "--duration", "10800", "--fsync-interval", "60",
-             truth=truth_path, timeout=300)
-    wall = time.monotonic() - t0
-    print(f"3 h virtual at 800 Hz: {wall:.1f} s wall")
-    doc = imulog_json("info", out)
-    assert doc["duration_s"] == pytest.approx(10800, abs=0.01)
-    truth = json.loads(truth_path.read_text())
-    rec = Recording(str(out))
-    for chip, s in _by_chip(doc).items():
-        assert s["lost"] == 0, s
-        produced = s["samples"] + s["lost"]
-        expected = 10800 * 800 * (1 + DEFAULT_PPM[chip] * 1e-6)
-        assert abs(produced - expected) <= 16, (chip, produced, expected)  # bring-up, last drain
-        key = "gyro" if chip == "FXAS21002C" else "accel"
-        instants = np.load(tmp_path / truth["chips"][key]["instants_file"])
-        t = rec.samples(s["sensor_id"]).t_ns
-        # seq 0 is the first recorded sample; a stamp is within a fraction of a period of its
-        # sample's instant
-        span = np.searchsorted(instants, [int(t[0]) - 625_000, int(t[-1]) + 625_000])
-        assert produced == int(span[1] - span[0]), chip
 
 
 @pytest.mark.usefixtures("firmware")
