@@ -130,8 +130,9 @@ def check_accounting(run: Run) -> list[str]:
             bad.append("recorded + lost ≠ produced beyond the estimates' tolerance")
         if e.exact and not m.identity_exact:
             bad.append("recorded + lost ≠ produced (exact asked)")
-        if m.duplicates:
-            bad.append(f"{m.duplicates} samples recorded twice")
+        if m.duplicates > e.max_duplicates:
+            bad.append(f"{m.duplicates} recorded samples matched to a true sample already "
+                       f"matched (allowed {e.max_duplicates})")
         if m.mismatched > e.max_mismatched:
             bad.append(f"{m.mismatched} samples off their true instant by a period or more "
                        f"(allowed {e.max_mismatched})")
@@ -252,16 +253,22 @@ def check_jitter(run: Run) -> list[str]:
     return out
 
 
-def _term_truth(run: Run, sensor: str, term: str, axis: int, rate_hz: float,
-                scale: float) -> float:
-    """The injected value of a noise term on one axis, SI units (N with the quantisation's
-    white noise added, docs/simulator.md "Quantisation")."""
+def _term_truth(run: Run, sensor: str, term: str, axis: int, scale: float) -> float:
+    """The injected value of a noise term on one axis, SI units.
+
+    N is what the output's ADEV shows at 1 s: the simulator draws white noise of σ = N·√ODR per
+    sample with the nominal ODR, the chip's clock delivers the samples at its true rate f, and the
+    rounding to the LSB Δ adds Δ²/12 per sample (docs/simulator.md "Noise model",
+    "Quantisation"), so N_out² = (N²·ODR + Δ²/12) / f.
+    """
     if term == "Q":
         return 0.0
     key, tail = TERM_KEYS[term]
     v = float(run.truth["scenario"][sensor][f"{key}_{SI_SUFFIX[sensor]}{tail}"][axis])
     if term == "N":
-        v = math.hypot(v, scale / math.sqrt(12.0 * rate_hz))
+        run0 = run.truth["chips"][sensor]["runs"][0]
+        f_true = 1e9 / run0["period0_ns"]
+        v = math.sqrt((v * v * run0["odr_nominal_hz"] + scale * scale / 12.0) / f_true)
     return v
 
 
@@ -276,7 +283,6 @@ def check_analyze(run: Run) -> list[str]:
     if a.sensor == "accel" and desc["oversampling"] != "high-res+lnoise":
         return [(f"accel oversampling {desc['oversampling']}: the truth's white noise is the "
                  "high-res + LNOISE figure (docs/simulator.md \"Noise model\")")]
-    (sensor,) = d["sensors"]
     covered: Counter[str] = Counter()
     missed: dict[str, list[str]] = {t: [] for t in a.injected}
     for k, ax in enumerate(d["axes"]):
@@ -284,7 +290,7 @@ def check_analyze(run: Run) -> list[str]:
             return [f"analyze ran in {ax['unit']}; the suite compares in {SI_UNIT[a.sensor]}"]
         for term in a.injected:
             t = ax["terms"][term]
-            truth = _term_truth(run, a.sensor, term, k, sensor["rate_hz"], desc["scale"])
+            truth = _term_truth(run, a.sensor, term, k, desc["scale"])
             where = f"{a.sensor} {ax['name']} {term}: truth {truth:.4g} {t['unit']}"
             if not t["identified"]:
                 out.append(f"{where}: not identified ({t['reason']})")

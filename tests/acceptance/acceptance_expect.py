@@ -136,6 +136,7 @@ class Expect:
     exact: bool = False
     min_produced_fraction: float = 0.5
     max_mismatched: int = 0
+    max_duplicates: int = 0
     p999_within_bound: bool = False
     max_beyond_bound: float | None = None
     gaps: dict[str, dict[str, tuple[CountRange, CountRange | None]]] = field(default_factory=dict)
@@ -334,6 +335,7 @@ def load_expect(path: str | Path) -> Expect:
         kw["exact"] = acc.get("exact", bool, False)
         kw["min_produced_fraction"] = acc.number("min_produced_fraction", 0.5, lo=0.0, hi=1.0)
         kw["max_mismatched"] = int(acc.number("max_mismatched", 0, lo=0))
+        kw["max_duplicates"] = int(acc.number("max_duplicates", 0, lo=0))
         acc.done()
     ts = top.sub("timestamps")
     if ts is not None:
