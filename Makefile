@@ -1,7 +1,11 @@
 # imulog top level.
 #
 #   make          build the daemon, the simulator and the host tool (.venv/bin/imulog)
-#   make test     C unit tests (ASan/UBSan + valgrind), ruff, Python tests, end-to-end tests
+#   make test     C unit tests (ASan/UBSan + valgrind), ruff, Python tests, end-to-end tests,
+#                 then the acceptance suite (make acceptance)
+#   make acceptance  the end-to-end acceptance suite alone (tests/acceptance: one test per
+#                 scenario); JUnit XML in out/acceptance.xml, each run's files in
+#                 out/acceptance/run (docs/acceptance-suite.md)
 #   make demo     record, analyse, show (scripts/demo): from real chips on /dev/i2c-1 if they
 #                 answer (10 min at 200 Hz), else 30 virtual minutes of simulated 800 Hz data
 #                 (imusim --virtual-time); then info, jitter and allan (+ plot)
@@ -40,7 +44,7 @@ else
 DAEMON := $(FW)/imulogd
 endif
 
-.PHONY: all firmware venv test demo bench bench-quick clean install
+.PHONY: all firmware venv test acceptance demo bench bench-quick clean install
 all: firmware venv
 
 firmware:
@@ -59,7 +63,15 @@ $(VENV)/.installed: host/pyproject.toml host/setup.py host/imulog/_adev.c
 test: all
 	$(MAKE) -C firmware check
 	$(VENV)/bin/ruff check host tests bench
-	$(VENV)/bin/python -m pytest -q host/tests tests
+	$(VENV)/bin/python -m pytest -q host/tests tests --ignore=tests/acceptance
+	$(MAKE) acceptance
+
+# The acceptance suite alone: the JUnit XML for CI, and the files of every scenario's run kept
+# (pytest's --basetemp, emptied at the start) so that a failure's files can be looked at.
+acceptance: all
+	@mkdir -p $(OUT)/acceptance
+	$(VENV)/bin/python -m pytest -q tests/acceptance --junitxml=$(OUT)/acceptance.xml \
+	    -o junit_suite_name=acceptance --basetemp=$(OUT)/acceptance/run
 
 demo: all
 	FW=$(FW) VENV=$(VENV) OUT=$(OUT) ./scripts/demo

@@ -192,14 +192,28 @@ def check_events(run: Run) -> list[str]:
     return out
 
 
-def true_rate_error_ppm(match: tm.SensorMatch, chip: tm.ChipTruth) -> float:
+def true_rate_error_ppm(true_index: np.ndarray, odr_hz: float, chip: tm.ChipTruth) -> float:
     """The chip's mean clock error over the recorded samples, ppm against the nominal ODR.
 
     The least-squares period of the true instants of the recorded samples against their true
     index, one offset per activation run (a reset or power cycle restarts the clock's phase):
     the rate a drifting clock had on average, the rate of a constant one exactly.
+
+    Parameters
+    ----------
+    true_index : ndarray of int64
+        Per recorded sample its index in the chip's instants (−1: unmatched, left out).
+    odr_hz : float
+        Nominal ODR, Hz.
+    chip : ChipTruth
+        The chip's true instants and runs.
+
+    Returns
+    -------
+    float
+        ppm; NaN with fewer than 3 matched samples.
     """
-    idx = match.true_index[match.true_index >= 0]
+    idx = true_index[true_index >= 0]
     if idx.size < 3:
         return math.nan
     y = chip.instants_ns[idx].astype(np.float64)
@@ -210,7 +224,7 @@ def true_rate_error_ppm(match: tm.SensorMatch, chip: tm.ChipTruth) -> float:
     x = x - (np.bincount(run, x) / np.maximum(n, 1))[run]
     y = y - (np.bincount(run, y) / np.maximum(n, 1))[run]
     period_ns = float(np.dot(x[keep], y[keep]) / np.dot(x[keep], x[keep]))
-    return (1e9 / period_ns / match.odr_hz - 1.0) * 1e6
+    return (1e9 / period_ns / odr_hz - 1.0) * 1e6
 
 
 def check_jitter(run: Run) -> list[str]:
@@ -226,7 +240,7 @@ def check_jitter(run: Run) -> list[str]:
         if m is None:
             out.append(f"{name}: in the jitter report but not matched to the truth")
             continue
-        true_ppm = true_rate_error_ppm(m, run.chips[name])
+        true_ppm = true_rate_error_ppm(m.true_index, m.odr_hz, run.chips[name])
         if s["rate_error_ppm"] is None:
             out.append(f"{name}: no rate measured ({s['rate_method']}), truth {true_ppm:.3f} ppm")
             continue

@@ -202,9 +202,17 @@ class _Table:
             return None
         return _Table(self.path, self._key(key), self.table[key])
 
-    def names(self) -> list[str]:
+    def names(self, allowed: tuple[str, ...] | None = None, what: str = "") -> list[str]:
+        """The table's keys, each one of ``allowed`` (when given; ``what`` names them)."""
         self.used.update(self.table)
+        for k in self.table:
+            if allowed is not None and k not in allowed:
+                raise self.fail(k, f"not {what} ({', '.join(allowed)})")
         return list(self.table)
+
+    def child(self, key: str) -> _Table:
+        """The sub-table of a key :meth:`names` returned."""
+        return _Table(self.path, self._key(key), self.table[key])
 
     def done(self) -> None:
         extra = sorted(set(self.table) - self.used)
@@ -226,25 +234,15 @@ def _per_sensor(top: _Table, key: str) -> dict[str, _Table]:
     t = top.sub(key)
     if t is None:
         return {}
-    out = {}
-    for s in t.names():
-        if s not in SENSORS:
-            raise t.fail(s, f"not a sensor ({', '.join(SENSORS)})")
-        sub = t.sub(s)
-        assert sub is not None
-        out[s] = sub
-    return out
+    return {s: t.child(s) for s in t.names(SENSORS, "a sensor")}
 
 
 def _gaps(top: _Table) -> dict[str, dict[str, tuple[CountRange, CountRange | None]]]:
     out: dict[str, dict[str, tuple[CountRange, CountRange | None]]] = {}
     for sensor, t in _per_sensor(top, "gaps").items():
         reasons = {}
-        for reason in t.names():
-            if reason not in GAP_REASONS:
-                raise t.fail(reason, f"not a GAP reason ({', '.join(GAP_REASONS)})")
-            r = t.sub(reason)
-            assert r is not None
+        for reason in t.names(GAP_REASONS, "a GAP reason"):
+            r = t.child(reason)
             reasons[reason] = (_count_range(r, "records"),
                                _count_range(r, "samples") if "samples" in r.table else None)
             r.done()
@@ -263,10 +261,7 @@ def _jitter(t: _Table) -> Jitter:
     method = t.sub("method")
     methods: dict[str, str] = {}
     if method is not None:
-        for s in method.names():
-            if s not in SENSORS:
-                raise method.fail(s, f"not a sensor ({', '.join(SENSORS)})")
-            methods[s] = method.get(s, str)
+        methods = {s: method.get(s, str) for s in method.names(SENSORS, "a sensor")}
     j = Jitter(covers_truth=t.get("covers_truth", bool, True),
                max_uncertainty_ppm=t.number("max_uncertainty_ppm", lo=0.0),
                resolved=t.get("resolved", bool), method=methods,
@@ -314,10 +309,7 @@ def load_expect(path: str | Path) -> Expect:
     known = top.sub("known")
     known_map = {}
     if known is not None:
-        for k in known.names():
-            if k not in CHECKS:
-                raise known.fail(k, f"not an assertion group ({', '.join(CHECKS)})")
-            known_map[k] = known.get(k, str)
+        known_map = {k: known.get(k, str) for k in known.names(CHECKS, "an assertion group")}
     kw: dict[str, Any] = {}
     checks = {"accounting"}
     exit_code = int(top.number("exit_code", 0, lo=0, hi=255))
