@@ -81,6 +81,9 @@ GAP_REASONS = {
     7: "UNPLUG",
 }
 
+#: GAP reasons after which the chip's clock restarted (it was re-initialised: a new run).
+RESTART_REASONS = (4, 7)
+
 # GAP flags (1.1, format.md §3.2).
 GAP_FLAG_ESTIMATED = 1 << 0
 

@@ -12,6 +12,8 @@ from dataclasses import asdict, dataclass
 import numpy as np
 
 from ._arrays import sorted_unique
+from .format import RESTART_REASONS
+from .reader import _unwrap_inplace
 
 __all__ = ["IntervalStats", "JitterResult", "RateFit", "fit_rate", "fit_rate_brackets", "jitter"]
 
@@ -448,9 +450,10 @@ def _best_fit(y: np.ndarray, k: np.ndarray, cut: np.ndarray, ref: float, q: floa
     return period, bound
 
 
-def _envelope(t: np.ndarray, sq: np.ndarray, q: float, late_ns: float | None = None
-              ) -> RateFit | None:
-    """The ``"envelope"`` fit (see :class:`RateFit`); None when it finds no finite interval."""
+def _envelope(t: np.ndarray, sq: np.ndarray, q: float, late_ns: float | None = None,
+              restarts: np.ndarray | None = None) -> RateFit | None:
+    """The ``"envelope"`` fit (see :class:`RateFit`); None when it finds no finite interval.
+    A seq jump onto one of ``restarts`` is never bridged (:func:`fit_rate`)."""
     step = np.diff(sq)
     nruns = int(np.count_nonzero(step != 1)) + 1
     # duplicates and samples out of order: keep those whose seq is new (file order)
@@ -470,7 +473,8 @@ def _envelope(t: np.ndarray, sq: np.ndarray, q: float, late_ns: float | None = N
         return None
     y = (t - t[0]).astype(np.float64)
     base = (sq - sq[0]).astype(np.float64)
-    bridgeable = step > 1
+    restart = _restarted(sq, restarts)  # base index -> the jump onto it is a new chip run
+    bridgeable = (step > 1) & ~restart
     cut = step != 1
     del step
     shift = np.zeros(n - 1, dtype=np.int64)
@@ -504,7 +508,8 @@ def _envelope(t: np.ndarray, sq: np.ndarray, q: float, late_ns: float | None = N
             seg = np.repeat(np.arange(starts.size), stops - starts)[keep]
             y, base, k = y[keep], base[keep], k[keep]
             cut = np.diff(seg) != 0
-            bridgeable = cut & (np.diff(base) > 1) & (np.diff(k) > 0)
+            restart = _restarted(base + sq[0], restarts)
+            bridgeable = cut & (np.diff(base) > 1) & (np.diff(k) > 0) & ~restart
             shift = np.rint(np.diff(k) - np.diff(base)).astype(np.int64)
             n = int(y.size)
             best = np.inf
@@ -514,7 +519,7 @@ def _envelope(t: np.ndarray, sq: np.ndarray, q: float, late_ns: float | None = N
             bridged += nb
             recount += nc
             k = base + np.concatenate(([0.0], np.cumsum(shift)))
-    del shift, bridgeable, base  # (k keeps what it needs of them)
+    del shift, bridgeable, base, restart  # (k keeps what it needs of them)
     period, bound = _best_fit(y, k, cut, ref, q)
     if not np.isfinite(bound):
         return None
@@ -761,8 +766,29 @@ def fit_rate_brackets(read_ns: np.ndarray, latest: np.ndarray, cut: np.ndarray |
                    segments=int(starts.size))
 
 
+def _restarted(sq: np.ndarray, restarts: np.ndarray | None) -> np.ndarray:
+    """For each step of ``sq`` (n − 1): True where it lands on a seq of ``restarts``."""
+    if restarts is None or not len(restarts) or sq.size < 2:
+        return np.zeros(max(int(sq.size) - 1, 0), dtype=bool)
+    return np.isin(sq[1:], np.asarray(restarts, dtype=sq.dtype))
+
+
+def restart_seqs(gaps: np.ndarray | None) -> np.ndarray:
+    """The seqs at which a chip's clock restarted: the first sample after each CHIP_RESET or
+    UNPLUG gap (format.md §3.2), int64, unwrapped. The chip was re-initialised there: its new
+    samples have a new phase, so no count of missing samples can be read from the time across
+    such a gap (what the chip did not produce while down is not "missing")."""
+    if gaps is None or not len(gaps):
+        return np.empty(0, dtype=np.int64)
+    first = gaps["seq_first"].astype(np.int64)
+    _unwrap_inplace(first)
+    new_run = np.isin(gaps["reason"], RESTART_REASONS)
+    return first[new_run] + gaps["count"].astype(np.int64)[new_run]
+
+
 def fit_rate(t_ns: np.ndarray, seq: np.ndarray, timestamp_error_ns: float = 0.0,
-             late_ns: float | None = None) -> RateFit | None:
+             late_ns: float | None = None, restarts: np.ndarray | None = None
+             ) -> RateFit | None:
     """Fit the sample period to timestamps against sequence numbers (see :class:`RateFit`).
 
     Parameters
@@ -782,6 +808,9 @@ def fit_rate(t_ns: np.ndarray, seq: np.ndarray, timestamp_error_ns: float = 0.0,
         (``late_stamps``), ns; default (and floor) 2 · timestamp_error_ns · (1 + 1/32). A
         recording states its timestamp bound (format.md §1.1, ``ts_error_bound_ns``): with
         dithered poll deadlines a read on time can come up to that long after its sample.
+    restarts : ndarray of int, optional
+        Seqs where the chip's clock restarted (:func:`restart_seqs`): the seq jump onto one
+        is a segment boundary that is never bridged.
 
     Returns
     -------
@@ -794,7 +823,7 @@ def fit_rate(t_ns: np.ndarray, seq: np.ndarray, timestamp_error_ns: float = 0.0,
         return None
     sq = np.asarray(seq, dtype=np.int64)
     if timestamp_error_ns > 0:
-        env = _envelope(t, sq, 2.0 * float(timestamp_error_ns), late_ns)
+        env = _envelope(t, sq, 2.0 * float(timestamp_error_ns), late_ns, restarts)
         if env is not None:
             return env
     return _lsq(t, sq, timestamp_error_ns)
@@ -845,7 +874,8 @@ def jitter(t_ns: np.ndarray, seq: np.ndarray | None = None, rate_nominal_hz: flo
     t = np.asarray(t_ns)
     n = int(t.size)
     s = np.arange(n, dtype=np.int64) if seq is None else np.asarray(seq, dtype=np.int64)
-    fit = fit_rate(t, s, timestamp_error_ns) if rate_fit is None else rate_fit
+    fit = (fit_rate(t, s, timestamp_error_ns, restarts=restart_seqs(gaps)) if rate_fit is None
+           else rate_fit)
     rate = None if fit is None else fit.rate_hz
     ppm = resolved = None
     if fit is not None and rate_nominal_hz:

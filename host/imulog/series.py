@@ -33,7 +33,7 @@ import numpy as np
 
 from . import format as F
 from ._arrays import sorted_unique
-from .jitter import RateFit, fit_rate, fit_rate_brackets
+from .jitter import RateFit, fit_rate, fit_rate_brackets, restart_seqs
 from .reader import Recording, SensorInfo, _unwrap_inplace
 
 __all__ = [
@@ -338,7 +338,8 @@ def measure_rate(rec: Recording, sensor: SensorInfo, t_ns: np.ndarray, seq: np.n
                 return fit
     late = (float(sensor.ts_error_bound_ns)
             if sensor.acq_mode == F.ACQ_TIMER and sensor.ts_error_bound_ns > 0 else None)
-    return fit_rate(t_ns, seq, timestamp_error_ns(sensor, flags), late)
+    restarts = restart_seqs(gaps if gaps is not None else rec.gaps(sensor))
+    return fit_rate(t_ns, seq, timestamp_error_ns(sensor, flags), late, restarts)
 
 
 def runs_from_seq(seq: np.ndarray) -> np.ndarray:
