@@ -256,8 +256,9 @@ def repeat_runs(x: np.ndarray, breaks: np.ndarray | None = None, alpha: float = 
     variable of σ ≳ 1 count. q is min(√p, √2·p), or the measured share of zero differences
     followed by another (add-one smoothed) when that is larger, as it is when successive samples
     are correlated (e.g. behind a digital low-pass filter). The limit is the shortest run whose
-    expected number in the record is below ``alpha``. p and q are estimated twice, the second
-    time without the runs the first pass flagged.
+    expected number in the record is below ``alpha``. The runs are tested longest first, each
+    against p and q of the shorter ones, so that a stuck stretch does not raise its own limit
+    (:func:`_long_runs`).
 
     Parameters
     ----------
@@ -297,29 +298,53 @@ def zero_differences(values: np.ndarray, breaks: np.ndarray) -> list[np.ndarray]
     return out
 
 
+#: Most runs :func:`_long_runs` tests one by one, longest first, against the others.
+MAX_RUN_TESTS = 256
+
+
+def _run_limit(nz: np.ndarray, n: np.ndarray, runs: np.ndarray, alpha: float) -> np.ndarray:
+    """The shortest run (identical samples) that the noise does not explain, for records with
+    ``nz`` zero differences in ``runs`` runs among ``n`` differences (arrays, add-one smoothed:
+    a record with no repeat at all still has a finite limit); 0 where the axis repeats too
+    often to tell."""
+    p = (nz + 1.0) / (n + 1.0)
+    q = np.maximum((nz - runs + 1.0) / (nz + 1.0), np.minimum(math.sqrt(2.0) * p, np.sqrt(p)))
+    ok = (q < 1.0) & (p < 1.0) & (q > 0.0)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        need = 1.0 + np.ceil(np.log(alpha / (n * p)) / np.log(np.where(ok, q, 0.5)))
+    return np.where(ok, np.maximum(need, 1.0) + 1.0, 0.0).astype(np.int64)
+
+
 def _long_runs(idx: np.ndarray, n_diff: int, alpha: float) -> tuple[np.ndarray, np.ndarray, int]:
-    """:func:`repeat_runs` from the zero-difference indices ``idx`` of ``n_diff`` differences."""
+    """:func:`repeat_runs` from the zero-difference indices ``idx`` of ``n_diff`` differences.
+
+    The runs are tested longest first, each against p and q of the runs shorter than it (a
+    stuck stretch must not set its own limit: 391 repeats in 1600 samples of a 45-count noise
+    would otherwise raise p to 0.25 and the limit above 400); the longest runs the rest does not
+    explain are flagged, then the limit from the unflagged runs flags any other run reaching it.
+    """
     none = (np.empty(0, np.int64), np.empty(0, np.int64), 0)
     if idx.size == 0:
         return none
     cut = np.flatnonzero(np.diff(idx) != 1) + 1
     starts = idx[np.concatenate(([0], cut))]
     zeros = np.diff(np.concatenate(([0], cut, [idx.size])))  # zero differences per run
+    order = np.argsort(-zeros, kind="stable")[:MAX_RUN_TESTS]
+    gone = np.cumsum(zeros[order])  # zeros of the runs tested so far, this one included
+    rest = np.arange(1, order.size + 1)
+    limit = _run_limit(idx.size - gone, n_diff - gone, zeros.size - rest, alpha)
+    beyond = (limit > 0) & (zeros[order] + 1 >= limit)
+    top = int(np.argmin(beyond)) if not beyond.all() else int(beyond.size)
     flagged = np.zeros(zeros.size, dtype=bool)
-    limit = 0
-    for _ in range(2):
-        nz = int(zeros[~flagged].sum())
-        n = n_diff - int(zeros[flagged].sum())
-        if nz == 0:
-            break
-        p = nz / n
-        q = max((nz - int((~flagged).sum()) + 1) / (nz + 1), min(math.sqrt(2.0) * p, math.sqrt(p)))
-        if q >= 1.0 or p >= 1.0:
-            return none
-        need = 1 + math.ceil(math.log(alpha / (n * p)) / math.log(q))
-        limit = max(need, 1) + 1
-        flagged = zeros + 1 >= limit
-    return starts[flagged].astype(np.int64), (zeros[flagged] + 1).astype(np.int64), limit
+    flagged[order[:top]] = True
+    nz = int(zeros[~flagged].sum())
+    final = int(_run_limit(np.array([nz]), np.array([n_diff - int(zeros[flagged].sum())]),
+                           np.array([int((~flagged).sum())]), alpha)[0])
+    if final == 0 and not flagged.any():
+        return none
+    if final:
+        flagged |= zeros + 1 >= final
+    return starts[flagged].astype(np.int64), (zeros[flagged] + 1).astype(np.int64), final
 
 
 def temperature_slope(y: np.ndarray, temp_c: np.ndarray) -> tuple[float, float, int]:
