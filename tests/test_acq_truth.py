@@ -24,8 +24,10 @@ import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 
+import numpy as np
 import pytest
 import truthmatch as tm
+from imulog.reader import Recording
 from simrun import IMULOGD, IMUSIM, run_to_end
 
 GPIO = "[gpio]\nchip_name = gpiochip0\ngyro_int1 = 17\naccel_int1 = 22\n"
@@ -127,6 +129,34 @@ def test_accounting_and_timestamps(firmware: Path, tmp_path: Path, m: Mode, rate
         assert s.mismatched == 0 and s.duplicates == 0, info
         assert s.produced >= 0.99 * 30 * rate, info
         assert s.stats.p999_abs_us <= s.stats.bound_us, info
+
+
+@pytest.mark.parametrize("rate", RATES)
+def test_int_driven_chips_share_wake_ups_and_keep_their_edges(firmware: Path, tmp_path: Path,
+                                                              rate: int) -> None:
+    """fifo mode with both INT lines (docs/imulogd.md, "FIFO mode"): nearly every drain still
+    has its watermark edge (the edges not waited on are read from the kernel's queue), the
+    early drains that bring the chips together are at most one per chip per second, and the
+    wake-ups are shared: most drains of one chip start right after a drain of the other (its
+    burst's bus time plus 0.5 ms), where independent edges would rarely meet."""
+    dur = 20.0
+    a = acquire(tmp_path, FIFO_INT, rate, dur)
+    rec = Recording(a.rec)
+    wm = rec.sensor(rec.sensors[0]).fifo_watermark
+    drains = [rec.drains(sid) for sid in rec.sensors]
+    for sid, d in zip(rec.sensors, drains, strict=True):
+        edge = (d["flags"] & 2) != 0
+        early = d["fifo_count"] < wm
+        assert edge.mean() >= 0.95, (sid, edge.mean())
+        assert int(early.sum()) <= dur + 2, (sid, int(early.sum()))
+    first, second = (d["t_read_start_ns"].astype(np.int64) for d in drains)
+    dur0 = drains[0]["t_read_end_ns"].astype(np.int64) - first
+    i = np.clip(np.searchsorted(second, first), 1, second.size - 1)
+    near = np.minimum(np.abs(second[i] - first), np.abs(second[i - 1] - first))
+    shared = float(np.mean(near <= dur0 + 500_000))
+    assert shared >= 0.7, shared  # (independent edges: 0.05 at 200 Hz, 0.42 at 800 Hz)
+    for s in a.match.values():
+        assert s.stats.p999_abs_us <= s.stats.bound_us, s.describe()
 
 
 STALLS_30MS = "".join(f"[fault]\ntype = stall\nat = {at:g}\nduration = 0.03\n"

@@ -13,11 +13,13 @@ import fcntl
 import json
 import os
 import select
+import signal
 import struct
 import subprocess
 import sys
 import termios
 import threading
+import time
 import tty
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -270,3 +272,36 @@ def test_baud_that_cannot_carry_the_stream_is_refused(tmp_path: Path, check: boo
         "imulogd: --baud 115200 carries 11.5 kB/s; 800 Hz with 2 sensors needs 43.1 kB/s "
         "(39.2 kB/s + 10 % margin): use 460800 or more")
     assert not list(tmp_path.iterdir())
+
+
+def test_ctrl_c_closes_the_capture_cleanly(tmp_path: Path, relay_factory) -> None:
+    """SIGINT to ``imulog capture`` mid-stream (the daemon in real time, still recording): exit
+    0 with its summary, and the file reads with no problem, a prefix of the daemon's samples."""
+    relay = relay_factory()
+    cap, own = tmp_path / "cap.imlog", tmp_path / "own.imlog"
+    p = _start_capture(relay.capture_port, cap, "--idle-timeout", "60")
+    relay.go.set()
+    d = subprocess.Popen([str(IMUSIM), "--", str(IMULOGD), "--serial", relay.daemon_port,
+                          "--baud", "921600", "--out", str(own), "--status-interval", "0",
+                          "--duration", "30"], stderr=subprocess.PIPE, text=True)
+    try:
+        deadline = time.monotonic() + 20
+        while time.monotonic() < deadline and (not cap.exists() or cap.stat().st_size < 20000):
+            time.sleep(0.1)
+        assert cap.exists() and cap.stat().st_size >= 20000, "no blocks captured in 20 s"
+        p.send_signal(signal.SIGINT)
+        out, err = p.communicate(timeout=30)
+    finally:
+        d.send_signal(signal.SIGINT)
+        d.communicate(timeout=30)
+    assert p.returncode == 0, err
+    doc = json.loads(out)
+    assert not doc["ended"] and not doc["link_lost"] and doc["bad_frames"] == 0, doc
+    assert "Traceback" not in err
+    rec = Recording(cap)
+    assert rec.problems == [] and rec.damaged_blocks == 0
+    got, want = _samples(cap), _samples(own)
+    assert sum(map(len, got.values())) > 0
+    for sid, smp in got.items():  # what was captured is the daemon's, from its start
+        assert smp == {q: want[sid][q] for q in smp}
+        assert sorted(smp) == sorted(want[sid])[:len(smp)]
