@@ -73,17 +73,22 @@ def auto_watermark(rate_hz: int) -> int:
     return min(24, FIFO_DEPTH - math.ceil(RIDE_THROUGH_S * rate_hz - 1e-9) - 3, rate_hz)
 
 
-def transfer_target(rate_hz: int, recorded: int) -> tuple[float, str]:
+def transfer_target(rate_hz: int, recorded: int, edges: bool = False) -> tuple[float, str]:
     """The steady-state transactions-per-sample target at a rate, and its reason. 1/16 where
     the 30 ms ride-through leaves a watermark of 16 or more; else (800 Hz: W = 5) the
     ride-through decides and the bound is what drains on time cost: one burst per W samples
     per chip, the 1/s TEMP read, and per chip its first and last drain (which may hold fewer)
-    and its standby write at the stop, over the ``recorded`` samples of both chips."""
+    and its standby write at the stop, over the ``recorded`` samples of both chips. With INT
+    lines (``edges``) also the early drains that bring the chips' edges together for shared
+    wake-ups (docs/imulogd.md, "FIFO mode"): at most one per chip per second
+    (``tests/test_acq_truth.py`` checks it; about one per chip in 6-10 s at 800 Hz)."""
     w = auto_watermark(rate_hz)
     if w >= 16:
         return FIFO_MAX_TRANSFERS_PER_SAMPLE, "1/16"
-    return (1 / w + 1 / (2 * rate_hz) + 6 / max(recorded, 1),
-            f"1/{w} + TEMP + first/last drains + standby (ride-through bound, W = {w})")
+    align = 1 / rate_hz if edges else 0.0  # 2 chips x 1/s over the 2 x ODR samples a second
+    return (1 / w + 1 / (2 * rate_hz) + align + 6 / max(recorded, 1),
+            (f"1/{w} + TEMP + first/last drains + standby"
+            f"{' + alignment' if edges else ''} (ride-through bound, W = {w})"))
 
 
 @dataclass(frozen=True)
@@ -352,8 +357,11 @@ def report(configs: list[Config], res: dict[str, Result], missing: list[str],
                    "there either: W = 5 makes fifo mode wake ODR/5 = 160 times a second "
                    "against timer mode's 2 × ODR polls, a ratio of 1/10 for the wake-ups and "
                    "transfers alone, and the work per sample (stamping, recording) comes on "
-                   "top in both modes. With the INT lines each chip's edge is its own wake-up "
-                   "(twice as many as one timer drain for both): the price of exact stamps."),
+                   "top in both modes. With the INT lines the chips whose watermark edges are "
+                   "due together share one wake-up (the other edges are read from the kernel's "
+                   "queue), so a drain costs about what a timer drain does while its stamps stay "
+                   "exact; bringing the chips' edges together costs one early drain per chip "
+                   "now and then (at most one per chip per second: in the 800 Hz bound)."),
               ""]
     fifo = [c for c in configs if c.mode.mode == "fifo"]
     if not fifo:
@@ -362,7 +370,7 @@ def report(configs: list[Config], res: dict[str, Result], missing: list[str],
         r = res[c.key]
         timer = res.get(f"timer-{c.rate}-{c.stalls}")
         lost_ok = not r.failures and max(r.lost_real, default=0) == 0 and r.lost_virtual == 0
-        target, why = transfer_target(c.rate, r.recorded_virtual)
+        target, why = transfer_target(c.rate, r.recorded_virtual, bool(c.mode.args))
         lines.append(f"- {c.key}: ≤ {why} I²C transactions per sample: "
                      f"{r.transfers_per_sample:.4f} "
                      f"{verdict(r.transfers_per_sample <= target)};"
@@ -432,7 +440,7 @@ def figure(configs: list[Config], res: dict[str, Result], path: Path, footer: st
 
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--duration", type=float, default=30.0, help="seconds per run (30)")
+    ap.add_argument("--duration", type=float, default=20.0, help="seconds per run (20)")
     ap.add_argument("--rates", type=int, nargs="+", default=[200, 400, 800])
     ap.add_argument("--modes", nargs="+", default=[m.id for m in MODES],
                     help="timer fifo fifo-int drdy (those built in are run)")
