@@ -219,6 +219,7 @@ class _HeaderId:
     raw: bytes
     recording_id: int | None
     segment_index: int
+    file_tag: int | None = None  #: 1.1: low 32 bits of file_id, carried by every block
 
 
 def _header_id(body: bytes) -> _HeaderId | None:
@@ -233,8 +234,8 @@ def _header_id(body: bytes) -> _HeaderId | None:
     ext = F.HEADER_FIXED_LEN + n * dlen
     if minor < 1 or ext + 24 + 4 > hlen:
         return _HeaderId(body, None, 0)
-    rec_id, seg = struct.unpack_from("<QI", body, ext + 8)
-    return _HeaderId(body, rec_id, seg)
+    file_id, rec_id, seg = struct.unpack_from("<QQI", body, ext)
+    return _HeaderId(body, rec_id, seg, file_id & 0xFFFFFFFF)
 
 
 @dataclass
@@ -341,6 +342,9 @@ class Assembler:
         if self._fd is None:
             r.before_header += 1
             return False
+        if self._foreign(f.body):  # another file's block (format.md §2): never written
+            r.bad_frames["foreign"] += 1
+            return False
         self._write(f.body)
         r.blocks_written += 1
         if f.body[:8] != _SYNC or len(f.body) < 32:
@@ -355,6 +359,13 @@ class Assembler:
                 r.stop = "the recording ended (END records received)"
                 return True
         return False
+
+    def _foreign(self, body: bytes) -> bool:
+        """A block whose ``file_tag`` (offset 24) is not the current 1.1 file's."""
+        tag = self._hdr.file_tag if self._hdr is not None else None
+        if tag is None or len(body) < 32 or body[:8] != _SYNC:
+            return False
+        return struct.unpack_from("<I", body, 24)[0] != tag
 
     def _header(self, body: bytes) -> bool:
         hdr = _header_id(body)

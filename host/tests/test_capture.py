@@ -127,6 +127,22 @@ def test_assembler_writes_the_file_again(tmp_path: Path) -> None:
                               for s in Recording(GOLDEN).sensors)
 
 
+def test_assembler_skips_another_files_block(tmp_path: Path) -> None:
+    """A block spliced in from another recording (its file_tag is not this header's) is counted
+    as a foreign bad frame and never written: the file is the daemon's own."""
+    header, blocks = _split(GOLDEN)
+    tag = struct.unpack_from("<I", blocks[0], 24)[0]
+    foreign = _retag(blocks[2], tag ^ 0x5A5A5A5A)
+    res = C.CaptureResult()
+    asm = C.Assembler(tmp_path / "c.imlog", res)
+    mixed = [*blocks[:3], foreign, *blocks[3:]]
+    for w in _stream(header, mixed):
+        asm.frame(C.decode_frame(w[:-1]))
+    asm.close()
+    assert res.bad_frames == {"foreign": 1}
+    assert (tmp_path / "c.imlog").read_bytes() == GOLDEN.read_bytes()
+
+
 def test_assembler_counts_missing_and_dropped_frames(tmp_path: Path) -> None:
     header, blocks = _split(GOLDEN)
     res = C.CaptureResult()
@@ -155,6 +171,14 @@ def _header_variant(header: bytes, *, recording_id: int | None = None,
     return bytes(h)
 
 
+def _retag(block: bytes, tag: int) -> bytes:
+    """The block with another file_tag and its CRC remade (bytes [8, 28) + payload)."""
+    b = bytearray(block)
+    struct.pack_into("<I", b, 24, tag)
+    struct.pack_into("<I", b, 28, zlib.crc32(bytes(b[8:28]) + bytes(b[32:])))
+    return bytes(b)
+
+
 def test_assembler_follows_segments_and_stops_at_another_recording(tmp_path: Path) -> None:
     header, blocks = _split(GOLDEN)
     res = C.CaptureResult()
@@ -164,13 +188,15 @@ def test_assembler_follows_segments_and_stops_at_another_recording(tmp_path: Pat
     assert not asm.frame(C.Frame(C.FRAME_BLOCK, 1, 0, blocks[0]))
     seg1 = _header_variant(header, segment=1)
     assert not asm.frame(C.Frame(C.FRAME_HEADER, 2, 0, seg1))
-    assert not asm.frame(C.Frame(C.FRAME_BLOCK, 3, 0, blocks[1]))
+    seg1_block = _retag(blocks[1], 0xABCDEF)  # a segment's blocks carry its own file id
+    assert not asm.frame(C.Frame(C.FRAME_BLOCK, 3, 0, seg1_block))
     other = _header_variant(header, recording_id=42)
     assert asm.frame(C.Frame(C.FRAME_HEADER, 4, 0, other))
     asm.close()
     assert "another recording" in res.stop
     assert res.files == [str(out), str(tmp_path / "c.s001.imlog")]
-    assert (tmp_path / "c.s001.imlog").read_bytes() == seg1 + blocks[1]
+    assert (tmp_path / "c.s001.imlog").read_bytes() == seg1 + seg1_block
+    assert not res.bad_frames
     assert C.segment_path(Path("/a/run"), 12) == Path("/a/run.s012")
 
 
