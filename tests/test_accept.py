@@ -242,3 +242,16 @@ def test_self_test_json_tries_every_chip(tmp_path: Path) -> None:
     assert accel["status"] == "failed" and accel["who_am_i"]["read"] == 0x1A
     assert [a["pass"] for a in accel["axes"]] == [False, False, False]
     assert accel["axes"][2]["deflection"] == pytest.approx(2 * 2031 / 2048, abs=0.01)
+
+
+def test_the_capture_runs_at_the_specs_full_scales(tmp_path: Path) -> None:
+    """range_dps / range_g set the capture's full scales (the self-test keeps its own): the
+    recording says ±500 dps and ±4 g, and the board still passes."""
+    spec = spec_with(tmp_path, ("duration_s = 60", "duration_s = 20"),
+                     ("who_am_i = 0xD7 ", "who_am_i = 0xD7\nrange_dps = 500 "),
+                     ("who_am_i = 0x1A ", "who_am_i = 0x1A\nrange_g = 4 "))
+    r, out = accept(tmp_path, None, "--serial-number", "R1", spec=spec)
+    assert r.returncode == 0, r.stdout + r.stderr
+    info = run([sys.executable, "-m", "imulog.cli", "info", out / "R1.imlog", "--json"])
+    labels = {s["name"]: s["range_label"] for s in json.loads(info.stdout)["sensors"]}
+    assert labels == {"gyro": "500dps", "accel": "4g"}, labels

@@ -370,8 +370,9 @@ def run_capture(imulogd: str, spec: Spec, bus: str | None, out: Path) -> None:
     CouldNotTest
         imulogd failed (its message).
     """
-    cmd = [imulogd, *_chip_args(spec, bus), "--duration", f"{spec.capture.duration_s:g}",
-           "--quiet", "--out", str(out)]
+    ranges = [a for s in spec.sensors for a in (f"--{s.name}-range", f"{s.capture_range:g}")]
+    cmd = [imulogd, *_chip_args(spec, bus), *ranges, "--duration",
+           f"{spec.capture.duration_s:g}", "--quiet", "--out", str(out)]
     if spec.capture.mode:
         cmd += ["--mode", spec.capture.mode]
     p = subprocess.run(cmd, capture_output=True, text=True, check=False)

@@ -44,12 +44,15 @@ class Part:
     addresses: tuple[int, ...]     #: 7-bit addresses the part can have (SA0 low, high)
     address: int                   #: imulogd's default address
     who_am_i: int                  #: the part's WHO_AM_I value
+    ranges: tuple[int, ...] = ()   #: full scales imulogd offers (``--gyro-range`` ...), unit
+    default_range: int = 0         #: imulogd's default full scale, unit
 
 
 #: The sensors, keyed by their spec section (= imulogd's ``--sensors`` names).
 PARTS: dict[str, Part] = {
-    "gyro": Part("FXAS21002C", "dps", "deg/s", (0x20, 0x21), 0x21, 0xD7),
-    "accel": Part("MMA8451Q", "g", "g", (0x1C, 0x1D), 0x1D, 0x1A),
+    "gyro": Part("FXAS21002C", "dps", "deg/s", (0x20, 0x21), 0x21, 0xD7, (250, 500, 1000, 2000),
+                 250),
+    "accel": Part("MMA8451Q", "g", "g", (0x1C, 0x1D), 0x1D, 0x1A, (2, 4, 8), 2),
 }
 
 
@@ -87,6 +90,7 @@ class SensorSpec:
     noise_density_min: float | None         #: unit/√Hz: a floor, for a dead or stuck axis
     bias_instability_max: float | None      #: unit
     rate_error_max_ppm: float | None
+    capture_range: int = 0                  #: full scale of the capture (not the self-test)
 
 
 @dataclass(frozen=True)
@@ -204,6 +208,9 @@ def _sensor_fields(name: str, p: Part) -> list[FieldDef]:
                  doc="7-bit I2C address (imulogd --gyro-addr/--accel-addr)"),
         FieldDef(name, "who_am_i", _integer(0, 0xFF), "who_am_i",
                  doc=f"expected WHO_AM_I (default 0x{p.who_am_i:02X})"),
+        FieldDef(name, f"range_{u}", _one_of(p.ranges), "capture_range", unit=p.unit,
+                 doc=f"full scale of the static capture, imulogd --{name}-range (default "
+                     f"{p.default_range}; the self-test keeps its own range)"),
         FieldDef(name, f"self_test_range_{u}", _axis_range(-big, big), "self_test_range",
                  unit=p.unit, doc="self-test deflection band (default: the daemon's)"),
         FieldDef(name, f"bias_range_{u}", _axis_range(-big, big), "bias_range", unit=p.unit,
@@ -376,7 +383,8 @@ def _sensor(name: str, p: Part, v: dict[str, Any]) -> SensorSpec:
         noise_density_max=v.get("noise_density_max"),
         noise_density_min=v.get("noise_density_min"),
         bias_instability_max=v.get("bias_instability_max"),
-        rate_error_max_ppm=v.get("rate_error_max_ppm"))
+        rate_error_max_ppm=v.get("rate_error_max_ppm"),
+        capture_range=v.get("capture_range", p.default_range))
 
 
 def load_spec(path: str) -> Spec:

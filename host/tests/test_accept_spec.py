@@ -54,7 +54,8 @@ def test_defaults_of_a_minimal_spec() -> None:
     (g,) = spec.sensors
     assert (g.address, g.who_am_i, g.bias_range, g.rate_error_max_ppm) == (0x21, 0xD7, None, None)
     assert spec.capture.mode is None and spec.capture.validity == "fail"
-    assert spec.board is None
+    assert spec.board is None and g.capture_range == 250  # imulogd's default full scale
+    assert parse_spec(MINIMAL + "range_dps = 2000\n").sensors[0].capture_range == 2000
 
 
 def test_per_axis_ranges() -> None:
@@ -82,7 +83,7 @@ def test_per_axis_ranges() -> None:
     ("rate_error_max_ppm = nan\n",
      "s.toml:7: gyro.rate_error_max_ppm: nan is out of range (0, 100000]"),
     ("gravity_axis = \"+z\"\n",
-     "s.toml:7: gyro.gravity_axis: unknown key (keys of [gyro]: address, who_am_i, "
+     "s.toml:7: gyro.gravity_axis: unknown key (keys of [gyro]: address, who_am_i, range_dps, "
      "self_test_range_dps, bias_range_dps, noise_density_max_dps_rthz, "
      "noise_density_min_dps_rthz, bias_instability_max_dps, rate_error_max_ppm)"),
     ("[gyro.x]\nlimit = 1\n", "s.toml:7: gyro.x: unknown key"),
@@ -91,6 +92,10 @@ def test_per_axis_ranges() -> None:
     ("[accel]\ngravity_axis = \"z\"\n",
      's.toml:8: accel.gravity_axis: "z" is not one of +x, -x, +y, -y, +z, -z'),
     ("[accel]\nbias_range_dps = [0, 1]\n", "s.toml:8: accel.bias_range_dps: unknown key"),
+    ("range_dps = 300\n", "s.toml:7: gyro.range_dps: 300 is not one of 250, 500, 1000, 2000"),
+    ("range_dps = 250.0\n",
+     "s.toml:7: gyro.range_dps: 250.0 is not one of 250, 500, 1000, 2000"),
+    ("[accel]\nrange_g = 16\n", "s.toml:8: accel.range_g: 16 is not one of 2, 4, 8"),
 ])
 def test_bad_values_name_key_and_line(extra: str, message: str) -> None:
     assert err(MINIMAL + extra).startswith(message)
