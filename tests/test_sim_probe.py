@@ -124,3 +124,18 @@ def test_chips_left_in_standby_bit_clear(tmp_path: Path, scenario: str) -> None:
     assert out["gyro_ctrl1"] & 0x23 == 0   # ST, ACTIVE, READY clear
     assert out["accel_ctrl1"] & 0x01 == 0  # ACTIVE clear
     assert out["accel_ctrl2"] & 0x80 == 0  # ST clear
+
+
+@pytest.mark.parametrize("rate", ["800", "12.5"])
+def test_the_self_test_runs_at_the_given_rate(tmp_path: Path, rate: str) -> None:
+    r = probe(tmp_path, "", "--bus", "1", "--json", "--rate", rate)
+    assert r.returncode == 0, r.stderr
+    doc = json.loads(r.stdout)
+    assert doc["odr_hz"] == float(rate) and doc["verdict"] == "pass"
+    assert all(c["self_test"]["odr_hz"] == float(rate) for c in doc["chips"])
+
+
+def test_a_rate_the_chips_do_not_have_is_a_usage_error(tmp_path: Path) -> None:
+    r = probe(tmp_path, "", "--bus", "1", "--rate", "300")
+    assert r.returncode == 2
+    assert "'300' is not a rate of both chips (800, 400, 200, 100, 50, 12.5 Hz)" in r.stderr

@@ -12,12 +12,13 @@ from __future__ import annotations
 import argparse
 import errno
 import json
+import math
 import os
 import sys
 from typing import Any
 
 from .cliutil import nonneg_int
-from .probe import EXIT_UNTESTED, probe_bus
+from .probe import EXIT_UNTESTED, SELFTEST_ODR_HZ, probe_bus
 from .safe import json_safe
 
 __all__ = ["add_parser", "open_bus", "print_probe", "run"]
@@ -47,6 +48,25 @@ def add_parser(sub: Any) -> None:
     p.add_argument("--json", action="store_true", help="one JSON document on stdout")
     p.add_argument("--no-self-test", dest="self_test", action="store_false",
                    help="identify and read the registers only; write nothing")
+    p.add_argument("--rate", type=_rate, default=SELFTEST_ODR_HZ, metavar="HZ",
+                   help="ODR of the self-test: 800, 400, 200, 100, 50 or 12.5 (default 200, "
+                        "as imulogd --self-test with its default --rate)")
+
+
+#: The ODRs both chips and imulogd offer, Hz.
+RATES_HZ = (800.0, 400.0, 200.0, 100.0, 50.0, 12.5)
+
+
+def _rate(text: str) -> float:
+    """``--rate``: one of :data:`RATES_HZ`."""
+    try:
+        v = float(text)
+    except ValueError:
+        v = math.nan
+    if v not in RATES_HZ:
+        raise argparse.ArgumentTypeError(
+            f"{text!r} is not a rate of both chips (800, 400, 200, 100, 50, 12.5 Hz)")
+    return v
 
 
 def open_bus(n: int) -> Any:
@@ -142,7 +162,7 @@ def run(args: argparse.Namespace) -> int:
         print(f"imulog: {e}", file=sys.stderr)
         return EXIT_UNTESTED
     try:
-        doc = probe_bus(bus, path, self_test=args.self_test)
+        doc = probe_bus(bus, path, self_test=args.self_test, odr_hz=args.rate)
     finally:
         bus.close()
     _emit_json(doc) if args.json else print_probe(doc)
