@@ -41,6 +41,7 @@ import math
 import numpy as np
 from imulog import allan, analysis, ci
 from imulog.noise import basis
+from imulog.simnoise import fft_len
 
 __all__ = [
     "LSQ_TERMS",
@@ -48,7 +49,6 @@ __all__ = [
     "allan_m_loop",
     "allan_m_terms",
     "edf_for",
-    "fast_len",
     "fft_oadev",
     "lsq5",
     "nonoverlapping_adev",
@@ -256,22 +256,6 @@ def lsq5(tau_s: np.ndarray, adev: np.ndarray) -> dict[str, float]:
     return dict(zip(LSQ_TERMS, (c / norm).tolist(), strict=True))
 
 
-def fast_len(n: int) -> int:
-    """Smallest 2^a·3^b·5^c ≥ n (a length numpy's FFT handles at full speed)."""
-    best = 1 << max(int(n - 1).bit_length(), 0)
-    p5 = 1
-    while p5 < best:
-        p35 = p5
-        while p35 < best:
-            q = p35
-            while q < n:
-                q *= 2
-            best = min(best, q)
-            p35 *= 3
-        p5 *= 5
-    return best
-
-
 def fft_oadev(theta: np.ndarray, rate_hz: float, m: np.ndarray) -> np.ndarray:
     """Overlapping ADEV from the FFT autocorrelation of the phase θ (N points, mean of the rate
     removed: :func:`imulog.allan.phase`).
@@ -290,7 +274,7 @@ def fft_oadev(theta: np.ndarray, rate_hz: float, m: np.ndarray) -> np.ndarray:
     """
     th = np.asarray(theta, dtype=np.float64)
     n = th.size
-    nfft = fast_len(2 * n)
+    nfft = fft_len(2 * n)
     f = np.fft.rfft(th, nfft)
     acf = np.fft.irfft(f * np.conj(f), nfft)[:n]
     del f

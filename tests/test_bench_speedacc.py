@@ -12,6 +12,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 from imulog import allan
+from imulog.simnoise import fft_len
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "bench"))
@@ -114,8 +115,8 @@ def test_fft_oadev_equals_the_exact_sums_and_loses_precision_with_the_wander(rat
 
 
 @pytest.mark.parametrize("n", [1, 2, 7, 1000, 1025, 17280001])
-def test_fast_len_is_the_smallest_5_smooth_length(n):
-    f = bl.fast_len(n)
+def test_fft_len_is_the_smallest_5_smooth_length(n):
+    f = fft_len(n)  # (bench/baselines.fft_oadev pads with it, as imulog.simnoise does)
     assert f >= n
     r = f
     for p in (2, 3, 5):

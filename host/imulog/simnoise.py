@@ -29,6 +29,7 @@ import numpy as np
 __all__ = [
     "FLICKER_FLAT_RANGE",
     "FLICKER_LEVEL",
+    "fft_len",
     "gm_avar",
     "simulate",
     "theory_avar",
@@ -51,8 +52,9 @@ def _rng(seed: int | np.random.Generator | None) -> np.random.Generator:
     return seed if isinstance(seed, np.random.Generator) else np.random.default_rng(seed)
 
 
-def _fft_len(n: int) -> int:
-    """Smallest 5-smooth integer ≥ n (fast for numpy's pocketfft)."""
+def fft_len(n: int) -> int:
+    """Smallest 5-smooth integer 2^a·3^b·5^c ≥ n (a length numpy's pocketfft handles at full
+    speed)."""
     best = 1 << max(0, (n - 1).bit_length())
     p5 = 1
     while p5 < best:
@@ -78,7 +80,7 @@ def _flicker(n: int, b: float, rng: np.random.Generator) -> np.ndarray:
     h = np.empty(n, dtype=np.float64)
     h[0] = 1.0
     h[1:] = np.cumprod((k - 0.5) / k)
-    nfft = _fft_len(2 * n)
+    nfft = fft_len(2 * n)
     hf = np.fft.rfft(h, nfft)
     del h
     w = rng.standard_normal(n)
