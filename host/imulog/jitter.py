@@ -13,7 +13,7 @@ import numpy as np
 
 from ._arrays import sorted_unique
 from .format import RESTART_REASONS
-from .reader import _unwrap_inplace
+from .reader import seq_first_unwrapped
 
 __all__ = ["IntervalStats", "JitterResult", "RateFit", "fit_rate", "fit_rate_brackets", "jitter"]
 
@@ -780,8 +780,7 @@ def restart_seqs(gaps: np.ndarray | None) -> np.ndarray:
     such a gap (what the chip did not produce while down is not "missing")."""
     if gaps is None or not len(gaps):
         return np.empty(0, dtype=np.int64)
-    first = gaps["seq_first"].astype(np.int64)
-    _unwrap_inplace(first)
+    first = seq_first_unwrapped(gaps)
     new_run = np.isin(gaps["reason"], RESTART_REASONS)
     return first[new_run] + gaps["count"].astype(np.int64)[new_run]
 

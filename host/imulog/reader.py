@@ -1580,6 +1580,14 @@ def field_caps(fields: Sequence[str] | Mapping[str, int | None],
     return out
 
 
+def seq_first_unwrapped(records: np.ndarray) -> np.ndarray:
+    """The ``seq_first`` field of DRAIN or GAP records (:meth:`Recording.drains`,
+    :meth:`Recording.gaps`) as int64, u32 wraps unwrapped."""
+    seq = records["seq_first"].astype(np.int64)
+    _unwrap_inplace(seq)
+    return seq
+
+
 def _unwrap_inplace(seq: np.ndarray) -> None:
     """Unwrap u32 sequence numbers held in an int64 array, in place: a step below −2³¹ is a
     wrap (+2³² from there on), a step above 2³¹ an unwrap."""

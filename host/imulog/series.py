@@ -34,7 +34,7 @@ import numpy as np
 from . import format as F
 from ._arrays import sorted_unique
 from .jitter import RateFit, fit_rate, fit_rate_brackets, restart_seqs
-from .reader import Recording, SensorInfo, _unwrap_inplace
+from .reader import Recording, SensorInfo, seq_first_unwrapped
 
 __all__ = [
     "SERIES_COLUMNS",
@@ -242,7 +242,7 @@ def drain_brackets(drains: np.ndarray, gaps: np.ndarray | None = None,
     Left out: drains that overflowed or found the FIFO full (the newest sample produced was not
     in it), empty ones, and with ``max_seq`` those whose newest sample lies past it.
     """
-    seq_first = _seqs(drains)
+    seq_first = seq_first_unwrapped(drains)
     count = drains["fifo_count"].astype(np.int64)
     latest = _with_gaps(seq_first + count - 1, seq_first, gaps)
     keep = ((drains["flags"] & 1) == 0) & (count >= 1) & (count < FIFO_DEPTH)
@@ -258,7 +258,7 @@ def drain_brackets(drains: np.ndarray, gaps: np.ndarray | None = None,
     latest = latest[keep]
     cut = np.zeros(max(int(latest.size) - 1, 0), dtype=bool)
     if gaps is not None and len(gaps) and latest.size >= 2:
-        est = _seqs(gaps)[(gaps["flags"] & F.GAP_FLAG_ESTIMATED) != 0]
+        est = seq_first_unwrapped(gaps)[(gaps["flags"] & F.GAP_FLAG_ESTIMATED) != 0]
         i = np.searchsorted(latest, est, side="left") - 1  # latest[i] < gap <= latest[i + 1]
         i = i[(i >= 0) & (i < cut.size)]
         cut[i] = True
@@ -285,17 +285,10 @@ def drain_edges(drains: np.ndarray, watermark: int, gaps: np.ndarray | None,
           & (t_edge > prev_end) & (t_edge <= at("t_read_start_ns", kept)))
     if int(ok.sum()) < 4:
         return None
-    seq_first = _seqs(drains)[kept]
+    seq_first = seq_first_unwrapped(drains)[kept]
     seq = _with_gaps(seq_first + watermark - 1, seq_first, gaps)
     seg = np.concatenate(([0], np.cumsum(cut)))
     return t_edge[ok], seq[ok], seg[ok]
-
-
-def _seqs(records: np.ndarray) -> np.ndarray:
-    """The ``seq_first`` field of DRAIN or GAP records, int64, u32 wraps unwrapped."""
-    seq = records["seq_first"].astype(np.int64)
-    _unwrap_inplace(seq)
-    return seq
 
 
 def _with_gaps(pos: np.ndarray, seq_first: np.ndarray, gaps: np.ndarray | None) -> np.ndarray:
@@ -303,7 +296,7 @@ def _with_gaps(pos: np.ndarray, seq_first: np.ndarray, gaps: np.ndarray | None) 
     lost while a FIFO was full are numbered after the ones it held."""
     if gaps is None or not len(gaps):
         return pos
-    g_seq = _seqs(gaps)
+    g_seq = seq_first_unwrapped(gaps)
     order = np.argsort(g_seq, kind="stable")
     g_seq = g_seq[order]
     g_cnt = np.concatenate(([0], np.cumsum(gaps["count"].astype(np.int64)[order])))
