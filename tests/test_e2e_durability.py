@@ -84,18 +84,27 @@ def _can_mount_tmpfs(d: Path) -> str | None:
     return None if r.returncode == 0 else f"cannot mount a tmpfs here: {r.stderr.strip()}"
 
 
-def test_full_filesystem_exit_5_and_blocks_readable(firmware: Path, tmp_path: Path) -> None:
-    mnt = tmp_path / "mnt"
+def _record_on_full_tmpfs(tmp: Path, size: str, *args: str
+                          ) -> tuple[subprocess.CompletedProcess, Path]:
+    """``imulogd ARGS --out MNT/r.imlog`` in virtual time on a tmpfs of ``size`` in a private
+    mount namespace (skipped where that cannot be mounted); its result, and the folder the files
+    it left were copied to."""
+    mnt, keep = tmp / "mnt", tmp / "kept"
     mnt.mkdir()
+    keep.mkdir()
     why = _can_mount_tmpfs(mnt)
     if why:
         pytest.skip(why)
-    out = tmp_path / "full.imlog"
-    script = (f"mount -t tmpfs -o size=64k tmpfs {mnt} && "
-              f"{IMUSIM} --virtual-time -- {IMULOGD} --rate 400 --duration 600 --quiet "
-              f"--out {mnt}/r.imlog; rc=$?; cp {mnt}/r.imlog {out}; exit $rc")
-    r = subprocess.run(["unshare", "-m", "sh", "-c", script], capture_output=True, text=True,
-                       timeout=120, check=False)
+    script = (f"mount -t tmpfs -o size={size} tmpfs {mnt} && "
+              f"{IMUSIM} --virtual-time -- {IMULOGD} {' '.join(args)} --quiet "
+              f"--out {mnt}/r.imlog; rc=$?; cp {mnt}/*.imlog {keep}; exit $rc")
+    return subprocess.run(["unshare", "-m", "sh", "-c", script], capture_output=True, text=True,
+                          timeout=120, check=False), keep
+
+
+def test_full_filesystem_exit_5_and_blocks_readable(firmware: Path, tmp_path: Path) -> None:
+    r, keep = _record_on_full_tmpfs(tmp_path, "64k", "--rate", "400", "--duration", "600")
+    out = keep / "r.imlog"
     assert r.returncode == 5, r.stderr
     lines = [ln for ln in r.stderr.splitlines() if ln.strip()]
     assert len(lines) == 1 and "No space left on device" in lines[0], r.stderr
@@ -108,18 +117,8 @@ def test_full_filesystem_while_rotating_keeps_every_segment_readable(firmware: P
                                                                      tmp_path: Path) -> None:
     """The disk fills in the third 1 MiB segment: exit 5 with one line naming that segment,
     the two rotated segments closed cleanly, and the set reads as one recording."""
-    mnt = tmp_path / "mnt"
-    mnt.mkdir()
-    why = _can_mount_tmpfs(mnt)
-    if why:
-        pytest.skip(why)
-    keep = tmp_path / "kept"
-    keep.mkdir()
-    script = (f"mount -t tmpfs -o size=2600k tmpfs {mnt} && "
-              f"{IMUSIM} --virtual-time -- {IMULOGD} --rate 800 --duration 600 --quiet "
-              f"--rotate-size 1M --out {mnt}/r.imlog; rc=$?; cp {mnt}/*.imlog {keep}; exit $rc")
-    r = subprocess.run(["unshare", "-m", "sh", "-c", script], capture_output=True, text=True,
-                       timeout=120, check=False)
+    r, keep = _record_on_full_tmpfs(tmp_path, "2600k", "--rate", "800", "--duration", "600",
+                                    "--rotate-size", "1M")
     assert r.returncode == 5, r.stderr
     lines = [ln for ln in r.stderr.splitlines() if ln.strip() and "recording to" not in ln]
     assert len(lines) == 1 and "No space left on device" in lines[0], r.stderr
