@@ -9,7 +9,7 @@ from collections.abc import Callable
 from pathlib import Path
 
 import pytest
-from simrun import FW, IMULOGD, IMUSIM, Run, run
+from simrun import FW, IMULOGD, IMUSIM, Run, imusim, run
 
 
 @pytest.fixture(scope="session")
@@ -28,14 +28,8 @@ def record(firmware: Path, tmp_path: Path) -> Callable[..., tuple[Run, Path]]:
     def go(*args: str, scenario: str | None = None, seed: int | None = None,
            out: Path | None = None, timeout: float = 120.0) -> tuple[Run, Path]:
         path = out if out is not None else tmp_path / "rec.imlog"
-        sim: list[str] = [str(IMUSIM)]
-        if scenario is not None:
-            scen = tmp_path / "scenario.ini"
-            scen.write_text(scenario)
-            sim += ["--scenario", str(scen)]
-        if seed is not None:
-            sim += ["--seed", str(seed)]
-        cmd = [*sim, "--", str(IMULOGD), *args, "--out", str(path)]
+        cmd = [*imusim(tmp_path, scenario, seed=seed), "--", str(IMULOGD), *args, "--out",
+               str(path)]
         return run(cmd, timeout=timeout), path
 
     return go

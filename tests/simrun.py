@@ -31,6 +31,20 @@ class Run:
     stderr: str
 
 
+def imusim(tmp: Path, scenario: str | None = None, *, seed: int | None = None,
+           virtual: bool = False) -> list[str]:
+    """``imusim [--virtual-time] [--scenario TMP/scenario.ini] [--seed N]``, the scenario's text
+    written there first: the command before its ``--``."""
+    cmd = [str(IMUSIM), *(["--virtual-time"] if virtual else [])]
+    if scenario is not None:
+        scen = tmp / "scenario.ini"
+        scen.write_text(scenario)
+        cmd += ["--scenario", str(scen)]
+    if seed is not None:
+        cmd += ["--seed", str(seed)]
+    return cmd
+
+
 def run(cmd: Sequence[str | os.PathLike[str]], timeout: float = 120.0) -> Run:
     """Run a command, capturing its output as text."""
     proc = subprocess.run(

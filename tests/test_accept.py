@@ -12,7 +12,7 @@ import xml.etree.ElementTree as ET
 from pathlib import Path
 
 import pytest
-from simrun import IMULOGD, IMUSIM, ROOT, Run, run
+from simrun import IMULOGD, IMUSIM, ROOT, Run, imusim, run
 
 EXAMPLE = ROOT / "docs" / "examples" / "board-spec.toml"
 LINE = re.compile(r"^(PASS|FAIL|SKIP) (gyro|accel)\.[a-z_]+(\.[xyz])?( |$)")
@@ -21,15 +21,8 @@ LINE = re.compile(r"^(PASS|FAIL|SKIP) (gyro|accel)\.[a-z_]+(\.[xyz])?( |$)")
 def accept(tmp: Path, scenario: str | None = None, *args: str, spec: Path = EXAMPLE,
            seed: int | None = None) -> tuple[Run, Path]:
     """``imusim --virtual-time [--scenario S] -- imulog accept --spec SPEC --out tmp/out``."""
-    sim = [str(IMUSIM), "--virtual-time"]
-    if scenario is not None:
-        scen = tmp / "scenario.ini"
-        scen.write_text(scenario)
-        sim += ["--scenario", str(scen)]
-    if seed is not None:
-        sim += ["--seed", str(seed)]
     out = tmp / "out"
-    cmd = [*sim, "--", sys.executable, "-m", "imulog.cli", "accept", "--spec", str(spec),
+    cmd = [*imusim(tmp, scenario, seed=seed, virtual=True), "--", sys.executable, "-m", "imulog.cli", "accept", "--spec", str(spec),
            "--out", str(out), *args]
     return run(cmd, timeout=300), out
 

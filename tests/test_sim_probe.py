@@ -15,7 +15,7 @@ import sys
 from pathlib import Path
 
 import pytest
-from simrun import IMUSIM, Run, run
+from simrun import Run, imusim, run
 
 IMULOG = Path(sys.executable).with_name("imulog")  # the venv's console script
 
@@ -24,9 +24,7 @@ NO_DEVICE = "No such device or address (ENXIO)"
 
 def probe(tmp_path: Path, scenario: str = "", *args: str) -> Run:
     """Run the probe under the simulator with ``scenario`` (text of the file)."""
-    scen = tmp_path / "scenario.ini"
-    scen.write_text(scenario)
-    return run([IMUSIM, "--virtual-time", "--scenario", scen, "--", IMULOG, "probe", *args],
+    return run([*imusim(tmp_path, scenario, virtual=True), "--", IMULOG, "probe", *args],
                timeout=120)
 
 
@@ -115,9 +113,7 @@ json.dump(out, sys.stdout)
 def test_chips_left_in_standby_bit_clear(tmp_path: Path, scenario: str) -> None:
     script = tmp_path / "after.py"
     script.write_text(AFTER)
-    scen = tmp_path / "scenario.ini"
-    scen.write_text(scenario)
-    r = run([IMUSIM, "--virtual-time", "--scenario", scen, "--", sys.executable, script])
+    r = run([*imusim(tmp_path, scenario, virtual=True), "--", sys.executable, script])
     assert r.returncode == 0, r.stderr
     out = json.loads(r.stdout)
     assert out["code"] == (1 if scenario else 0)
