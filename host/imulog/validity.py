@@ -744,13 +744,14 @@ def temp_segments(series: Series, w: WindowMeans) -> TempSegments | None:
         resolution_c=temp.resolution_c)
 
 
-def check_temperature(series: Series, alpha: float = ALPHA, windows: WindowMeans | None = None
-                      ) -> list[Check]:
+def check_temperature(series: Series, alpha: float = ALPHA, windows: WindowMeans | None = None,
+                      segments: TempSegments | None = None) -> list[Check]:
     """Temperature drift: the bias change the recorded temperature explains (per axis,
     :func:`temperature_slope` over up to :data:`TEMP_SEGMENTS` segments), when its slope is
-    beyond the Student t limit at ``alpha`` over the axes."""
+    beyond the Student t limit at ``alpha`` over the axes. ``segments``: the series'
+    :func:`temp_segments` when already made."""
     w = windows or WindowMeans(series)
-    ts = temp_segments(series, w)
+    ts = segments or temp_segments(series, w)
     if ts is None:
         return []
     d_temp = ts.delta_c
@@ -785,7 +786,8 @@ RISING_TERMS = ("K", "R")
 
 def check_temperature_trend(series: Series, analyses: Sequence[AxisAnalysis],
                             windows: WindowMeans | None = None,
-                            named: Sequence[Check] = ()) -> list[Check]:
+                            named: Sequence[Check] = (),
+                            segments: TempSegments | None = None) -> list[Check]:
     """A rising term next to a steady temperature drift: K or R identified on an axis while the
     temperature changed one way through the record (by :data:`TREND_MIN_COUNTS` counts or more,
     |corr(T, t)| ≥ :data:`TREND_MIN_CORR`), on axes :func:`check_temperature` did not already
@@ -797,10 +799,11 @@ def check_temperature_trend(series: Series, analyses: Sequence[AxisAnalysis],
     walk regressed on a monotonic temperature give a "significant" slope (a spurious
     regression), and the first differences :func:`check_temperature` uses have too little power
     for a small tempco. So the term is named as possibly thermal, with the tempco that a
-    regression of the segment means on the temperature would give it.
+    regression of the segment means on the temperature would give it. ``segments`` as for
+    :func:`check_temperature`.
     """
     w = windows or WindowMeans(series)
-    ts = temp_segments(series, w)
+    ts = segments or temp_segments(series, w)
     if ts is None or ts.delta_c < TREND_MIN_COUNTS * ts.resolution_c or ts.temp_c.size < 3:
         return []
     corr = float(np.corrcoef(ts.t_s, ts.temp_c)[0, 1])
@@ -983,9 +986,10 @@ def check_recording(series: Sequence[Series], analyses: Sequence[Sequence[AxisAn
             continue
         w = WindowMeans(s, bm)
         out += check_motion(s, alpha, w)
-        temp = check_temperature(s, alpha, w)
+        ts = temp_segments(s, w)  # (None without a usable temperature: both checks skip)
+        temp = check_temperature(s, alpha, w, ts) if ts is not None else []
         out += temp
-        out += check_temperature_trend(s, axes, w, temp)
+        out += check_temperature_trend(s, axes, w, temp, ts) if ts is not None else []
         out += check_record_length(s, axes)
         out += check_saturation(s)
         out += check_stuck(s, alpha)
