@@ -317,13 +317,13 @@ def measure_rate(rec: Recording, sensor: SensorInfo, t_ns: np.ndarray, seq: np.n
     :func:`imulog.jitter.fit_rate` of the stamps, with the structure
     :func:`timestamp_error_ns` tells. None when neither fits.
     """
+    g = gaps if gaps is not None else rec.gaps(sensor)
     if sensor.acq_mode == F.ACQ_FIFO and seq.size:
         # a drain takes about a watermark of samples: twice as many drains as that would need
         # cover these samples (reading further would only be cut off by max_seq below)
         wm = max(1, int(sensor.fifo_watermark))
         drains = rec.drains(sensor, limit=2 * int(seq.size) // wm + 64)
         if len(drains) >= 3:
-            g = gaps if gaps is not None else rec.gaps(sensor)
             read_ns, latest, cut, excess, kept = drain_brackets(drains, g, int(seq.max()))
             edges = drain_edges(drains, sensor.fifo_watermark, g, cut, kept)
             fit = fit_rate_brackets(read_ns, latest, cut, excess, edges)
@@ -331,8 +331,7 @@ def measure_rate(rec: Recording, sensor: SensorInfo, t_ns: np.ndarray, seq: np.n
                 return fit
     late = (float(sensor.ts_error_bound_ns)
             if sensor.acq_mode == F.ACQ_TIMER and sensor.ts_error_bound_ns > 0 else None)
-    restarts = restart_seqs(gaps if gaps is not None else rec.gaps(sensor))
-    return fit_rate(t_ns, seq, timestamp_error_ns(sensor, flags), late, restarts)
+    return fit_rate(t_ns, seq, timestamp_error_ns(sensor, flags), late, restart_seqs(g))
 
 
 def runs_from_seq(seq: np.ndarray) -> np.ndarray:
